@@ -1,0 +1,124 @@
+"""Build the MuJoCo model: our A1 MJCF + a terrain (plane or heightfield) with MjSpec."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from dhim.sim.config import ROBOT_COLLISION_CLASSES, SimCfg
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+
+#: joint/actuator order used everywhere in dhim
+LEG_NAMES = ("FR", "FL", "RR", "RL")
+JOINT_NAMES = tuple(f"{leg}_{part}_joint" for leg in LEG_NAMES for part in ("hip", "thigh", "calf"))
+FOOT_GEOMS = tuple(f"{leg}_foot" for leg in LEG_NAMES)
+TERRAIN_GEOM = "terrain"
+TERRAIN_GROUP = 1  #: geom group of the terrain (robot geoms are group 0, visuals 2)
+
+
+@dataclass
+class HeightField:
+    """Terrain heights as vertex samples: heights_m[i, j] is the height at world
+    x = x0 + i * cell_size_m, y = y0 + j * cell_size_m."""
+
+    heights_m: np.ndarray
+    cell_size_m: float
+    x0: float = 0.0
+    y0: float = 0.0
+
+    def __post_init__(self) -> None:
+        h = np.asarray(self.heights_m, dtype=np.float32)
+        if h.ndim != 2 or min(h.shape) < 2:
+            raise ValueError(f"heights_m must be a 2-D array of at least 2x2 samples, got shape {h.shape}")
+        if not np.isfinite(h).all():
+            raise ValueError("heights_m contains NaN or inf")
+        if self.cell_size_m <= 0:
+            raise ValueError(f"cell_size_m must be > 0, got {self.cell_size_m}")
+        self.heights_m = h
+
+    @property
+    def size_m(self) -> tuple[float, float]:
+        nx, ny = self.heights_m.shape
+        return ((nx - 1) * self.cell_size_m, (ny - 1) * self.cell_size_m)
+
+
+def resolve_path(path: str) -> Path:
+    p = Path(path)
+    if not p.is_absolute():
+        p = REPO_ROOT / p
+    if not p.is_file():
+        raise FileNotFoundError(f"robot MJCF not found: {p} (sim.robot_xml={path!r})")
+    return p
+
+
+def _geom_class(g: mujoco.MjsGeom) -> str:
+    return g.classname.name if g.classname is not None else ""
+
+
+def build_model(cfg: SimCfg, terrain: HeightField | None = None) -> mujoco.MjModel:
+    """Robot + terrain -> compiled MjModel, with the physics options of ``cfg`` applied."""
+    spec = mujoco.MjSpec.from_file(str(resolve_path(cfg.robot_xml)))
+    opt = spec.option
+    opt.timestep = cfg.timestep_s
+    opt.gravity = [0.0, 0.0, -cfg.gravity_mps2]
+    opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC if cfg.cone == "elliptic" else mujoco.mjtCone.mjCONE_PYRAMIDAL
+    opt.impratio = cfg.impratio
+    opt.solver = mujoco.mjtSolver.mjSOL_NEWTON if cfg.solver == "newton" else mujoco.mjtSolver.mjSOL_CG
+    opt.iterations = cfg.iterations
+    opt.ls_iterations = cfg.ls_iterations
+    opt.integrator = (
+        mujoco.mjtIntegrator.mjINT_EULER if cfg.integrator == "euler" else mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    )
+
+    # PD gains and torque limit on every position actuator
+    for act in spec.actuators:
+        act.gainprm[0] = cfg.kp
+        act.biasprm[0:3] = [0.0, -cfg.kp, -cfg.kd]
+        act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act.forcerange = [-cfg.torque_limit, cfg.torque_limit]
+    if not cfg.joint_frictionloss:
+        for j in spec.joints:
+            j.frictionloss = 0.0
+
+    # which collision geoms may touch the terrain
+    for g in spec.geoms:
+        cls = _geom_class(g)
+        if cls not in ROBOT_COLLISION_CLASSES:
+            continue
+        if cls not in cfg.terrain_collision_classes:
+            g.contype = 0
+            g.conaffinity = 0
+        if cls == "foot":
+            g.condim = cfg.foot_condim
+
+    wb = spec.worldbody
+    if terrain is None:
+        wb.add_geom(
+            name=TERRAIN_GEOM, type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0.0, 0.0, 0.05],
+            contype=1, conaffinity=0, friction=[cfg.terrain_friction, 0.005, 0.0001], rgba=[0.55, 0.55, 0.52, 1],
+            group=TERRAIN_GROUP,
+        )
+    else:
+        h = terrain.heights_m
+        nx, ny = h.shape
+        lo, hi = float(h.min()), float(h.max())
+        span = max(hi - lo, 1e-3)
+        sx, sy = terrain.size_m
+        # MuJoCo: nrow samples along y, ncol along x, row-major, first sample at (-size_x, -size_y)
+        data = ((h - lo) / span).T.astype(np.float32)
+        spec.add_hfield(
+            name="terrain_hfield", size=[sx / 2, sy / 2, span, 1.0], nrow=ny, ncol=nx,
+            userdata=data.ravel().tolist(),
+        )
+        wb.add_geom(
+            name=TERRAIN_GEOM, type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname="terrain_hfield",
+            pos=[terrain.x0 + sx / 2, terrain.y0 + sy / 2, lo], contype=1, conaffinity=0,
+            friction=[cfg.terrain_friction, 0.005, 0.0001], rgba=[0.55, 0.55, 0.52, 1], group=TERRAIN_GROUP,
+        )
+    # a light so offscreen renders are not black
+    wb.add_light(pos=[0, 0, 4], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+    return spec.compile()

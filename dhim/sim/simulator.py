@@ -1,0 +1,328 @@
+"""A batched MuJoCo-Warp simulator: one Model/Data for ``nworld`` worlds, torch views of its
+state, one policy step (``decimation`` physics steps of the PD law) per graph launch.
+
+The wrapper is thin on purpose. It owns the warp buffers and graphs, exposes zero-copy torch
+views, and does nothing on the step or reset path that waits for the host: resets are masked
+tensor writes, contact queries are scatters over the contact pool, and overflow/NaN checks
+return device tensors that the caller reads when it logs.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import mujoco
+import mujoco_warp as mjw
+import numpy as np
+import torch
+import warp as wp
+from mujoco_warp._src.types import vec6  # the geomgroup mask type of mjw.rays
+
+from dhim.sim.config import ROBOT_COLLISION_CLASSES, SimCfg
+from dhim.sim.model import FOOT_GEOMS, JOINT_NAMES, TERRAIN_GEOM, TERRAIN_GROUP, HeightField, build_model, resolve_path
+from dhim.sim.terrain_query import HeightQuery
+
+#: overflows that mean results were truncated: the world's step is not trustworthy
+BUFFER_OVERFLOWS = int(
+    mjw.OverflowType.NEFC
+    | mjw.OverflowType.NJMAX_NNZ
+    | mjw.OverflowType.BROADPHASE
+    | mjw.OverflowType.NARROWPHASE
+    | mjw.OverflowType.CCD
+    | mjw.OverflowType.HFIELD
+    | mjw.OverflowType.EPA_HORIZON
+)
+#: the solver stopped at its iteration limit: a quality diagnostic, not a truncation
+SOLVER_LIMITS = int(mjw.OverflowType.ITERATIONS | mjw.OverflowType.LS_ITERATIONS)
+
+
+def resolve_device(device: str | None) -> str:
+    """'auto'/None -> 'cuda:0' when a CUDA device is usable by both torch and warp, else 'cpu'."""
+    if device in (None, "auto"):
+        return "cuda:0" if torch.cuda.is_available() and wp.get_cuda_device_count() > 0 else "cpu"
+    if device == "cuda":
+        device = "cuda:0"
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        raise RuntimeError(f"device {device!r} was asked for, but torch sees no CUDA device")
+    if device != "cpu" and not device.startswith("cuda:"):
+        raise ValueError(f"unknown device {device!r} (use auto, cpu, cuda or cuda:N)")
+    return device
+
+
+class Simulator:
+    """``nworld`` A1 robots on one terrain, stepped together.
+
+    Torch views (shape (nworld, ...), zero-copy, always current): ``qpos``, ``qvel``, ``ctrl``,
+    ``xfrc_applied`` (world-frame force, torque at each body's CoM), ``xpos``, ``xquat``,
+    ``subtree_com``, ``geom_xpos``, ``gravity`` (per-world gravity vector), ``geom_friction``
+    (per world when ``cfg.randomize_friction``).
+    """
+
+    def __init__(self, cfg: SimCfg, nworld: int, terrain: HeightField | None = None, device: str | None = None):
+        cfg.validate("sim")
+        self.cfg = cfg
+        self.nworld = int(nworld)
+        self.device = resolve_device(device)
+        self.terrain = terrain
+        wp.config.quiet = True  # no per-module load lines
+        wp.init()
+        self.wp_device = wp.get_device(self.device)
+        self.mjm = build_model(cfg, terrain)
+        self.decimation = cfg.decimation
+        self.dt = cfg.timestep_s * cfg.decimation  #: policy step [s]
+        self._ids()
+        nconmax, njmax = self._buffer_sizes()
+        self.nconmax, self.njmax = nconmax, njmax
+
+        with wp.ScopedDevice(self.wp_device):
+            batch = {"geom_friction": self.nworld} if cfg.randomize_friction else None
+            self.m = mjw.put_model(self.mjm, batch_sizes=batch)
+            self.m.opt.warn_overflow = 0  # we report overflows ourselves, per world, without printf spam
+            self.d = mjw.make_data(self.mjm, nworld=self.nworld, nconmax=nconmax, njmax=njmax)
+            g = np.tile(np.asarray(self.mjm.opt.gravity, dtype=np.float32), (self.nworld, 1))
+            self.m.opt.gravity = wp.array(g, dtype=wp.vec3)  # per-world, allocated before any capture
+        self._stream = None
+        if self.device.startswith("cuda"):
+            # torch work runs on warp's stream, so graph launches and torch ops stay ordered
+            self._stream = wp.stream_to_torch(self.wp_device.stream)
+            torch.cuda.set_stream(self._stream)
+        self._views()
+        self.heights = HeightQuery(terrain, self.device)
+        self._step_graph = None
+        self._kin_graph = None
+        self.reset_all()
+
+    # ------------------------------------------------------------------ setup
+    def _ids(self) -> None:
+        m = self.mjm
+        name = lambda t, i: mujoco.mj_id2name(m, t, i)  # noqa: E731
+        self.trunk_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "trunk")
+        self.terrain_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, TERRAIN_GEOM)
+        self.foot_geoms = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, n) for n in FOOT_GEOMS]
+        self.joint_qposadr = [int(m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)]) for j in JOINT_NAMES]
+        self.joint_dofadr = [int(m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)]) for j in JOINT_NAMES]
+        assert self.joint_qposadr == list(range(7, 19)) and self.joint_dofadr == list(range(6, 18))
+        # geoms per collision class (body name tells the leg), and which of them collide
+        self.geoms_by_class: dict[str, list[int]] = {c: [] for c in ROBOT_COLLISION_CLASSES}
+        spec_cls = {}
+        spec = mujoco.MjSpec.from_file(str(resolve_path(self.cfg.robot_xml)))
+        for g in spec.geoms:
+            if g.name and g.classname is not None:
+                spec_cls[g.name] = g.classname.name
+        for gid in range(m.ngeom):
+            gname = name(mujoco.mjtObj.mjOBJ_GEOM, gid)
+            cls = spec_cls.get(gname)
+            if cls in self.geoms_by_class:
+                self.geoms_by_class[cls].append(gid)
+        self.colliding_geoms = [g for g in range(m.ngeom) if g != self.terrain_geom and (m.geom_contype[g] or m.geom_conaffinity[g])]
+        key = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "stance")
+        if key < 0:
+            raise ValueError(f"{self.cfg.robot_xml}: the MJCF needs a keyframe named 'stance'")
+        self.stance_qpos = np.array(m.key_qpos[key], dtype=np.float32)
+        self.stance_ctrl = np.array(m.key_ctrl[key], dtype=np.float32)
+
+    def _buffer_sizes(self) -> tuple[int, int]:
+        """Contact pool and constraint rows from the model, unless configured.
+
+        Each colliding geom meets only the terrain. A sphere/capsule on a plane makes 1-2
+        contacts; on a heightfield up to 4 (mujoco-warp's hfield limit per pair). Rows per
+        contact: condim for pyramidal cones is 2(condim-1), elliptic condim; plus joint limits
+        and friction loss rows. The sizes cover every geom in contact at once, with margin.
+        """
+        ng = len(self.colliding_geoms)
+        per_pair = 2 if self.terrain is None else 4
+        nconmax = self.cfg.nconmax or ng * per_pair
+        condim = max(self.cfg.foot_condim, 3)
+        rows = 2 * (condim - 1) if self.cfg.cone == "pyramidal" else condim
+        njmax = self.cfg.njmax or (nconmax * rows + 2 * self.mjm.njnt + self.mjm.nv)
+        return int(nconmax), int(njmax)
+
+    def _views(self) -> None:
+        t = wp.to_torch
+        d, m = self.d, self.m
+        self.qpos = t(d.qpos)
+        self.qvel = t(d.qvel)
+        self.ctrl = t(d.ctrl)
+        self.actuator_force = t(d.actuator_force)
+        self.xfrc_applied = t(d.xfrc_applied)
+        self.xpos = t(d.xpos)
+        self.xquat = t(d.xquat)
+        self.subtree_com = t(d.subtree_com)
+        self.geom_xpos = t(d.geom_xpos)
+        self.qacc_warmstart = t(d.qacc_warmstart)
+        self.overflow = t(d.overflow)
+        self.gravity = t(m.opt.gravity)
+        self.geom_friction = t(m.geom_friction)
+        self._con_geom = t(d.contact.geom)
+        self._con_dist = t(d.contact.dist)
+        self._con_world = t(d.contact.worldid)
+        self._nacon = t(d.nacon)
+        self._con_slot = torch.arange(self.d.naconmax, device=self.device)
+        self.stance_qpos_t = torch.as_tensor(self.stance_qpos, device=self.device)
+        self.stance_ctrl_t = torch.as_tensor(self.stance_ctrl, device=self.device)
+
+    # ------------------------------------------------------------------ stepping
+    def _physics(self) -> None:
+        for _ in range(self.decimation):
+            mjw.step(self.m, self.d)
+        self._kinematics()
+
+    def _kinematics(self) -> None:
+        # after mj_step the position-dependent fields describe the state before the last
+        # integration; recompute them so xpos/subtree_com/geom_xpos match qpos
+        mjw.kinematics(self.m, self.d)
+        mjw.com_pos(self.m, self.d)
+
+    def _launch(self, which: str) -> None:
+        fn = self._physics if which == "step" else self._kinematics
+        attr = "_step_graph" if which == "step" else "_kin_graph"
+        with wp.ScopedDevice(self.wp_device):
+            if not self.cfg.use_graph:
+                fn()
+                return
+            graph = getattr(self, attr)
+            if graph is None:
+                fn()  # warm-up: compiles/loads every kernel before capture
+                with wp.ScopedCapture() as cap:
+                    fn()
+                graph = cap.graph
+                setattr(self, attr, graph)
+                return  # the warm-up + capture advanced the state: do not step again
+            wp.capture_launch(graph)
+
+    def step(self, ctrl: torch.Tensor | None = None) -> None:
+        """One policy step: write joint targets ``ctrl`` (nworld, 12), then ``decimation``
+        physics steps with the PD law evaluated at each."""
+        if ctrl is not None:
+            self.ctrl.copy_(ctrl)
+        if self.cfg.use_graph and self._step_graph is None:
+            # first call: capture (warm-up ran the physics once already) -> do it on a copy
+            state = self.get_state()
+            self._launch("step")
+            self.set_state(*state)
+            self._launch("step")
+            return
+        self._launch("step")
+
+    def forward_kinematics(self) -> None:
+        """Recompute positions (xpos, subtree_com, geom_xpos) from qpos, e.g. after a reset."""
+        if self.cfg.use_graph and self._kin_graph is None:
+            self._launch("kin")  # warm-up + capture; kinematics is idempotent
+            return
+        self._launch("kin")
+
+    # ------------------------------------------------------------------ state
+    def get_state(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        return (self.qpos.clone(), self.qvel.clone(), self.qacc_warmstart.clone(), self.ctrl.clone())
+
+    def set_state(self, qpos, qvel, qacc_warmstart=None, ctrl=None) -> None:
+        self.qpos.copy_(qpos)
+        self.qvel.copy_(qvel)
+        if qacc_warmstart is not None:
+            self.qacc_warmstart.copy_(qacc_warmstart)
+        if ctrl is not None:
+            self.ctrl.copy_(ctrl)
+        self.forward_kinematics()
+
+    def reset_worlds(self, mask: torch.Tensor, qpos: torch.Tensor, qvel: torch.Tensor, ctrl: torch.Tensor | None = None) -> None:
+        """Masked reset, no host sync: worlds where ``mask`` is True get ``qpos``/``qvel``
+        (full (nworld, nq)/(nworld, nv) tensors; only masked rows are used), zero applied
+        forces and warm start, cleared overflow flags; then kinematics is recomputed."""
+        m = mask.view(-1, 1)
+        self.qpos.copy_(torch.where(m, qpos, self.qpos))
+        self.qvel.copy_(torch.where(m, qvel, self.qvel))
+        self.qacc_warmstart.masked_fill_(m, 0.0)
+        self.xfrc_applied.masked_fill_(m.view(-1, 1, 1), 0.0)
+        self.overflow.masked_fill_(mask, 0)
+        if ctrl is not None:
+            self.ctrl.copy_(torch.where(m, ctrl, self.ctrl))
+        self.forward_kinematics()
+
+    def reset_all(self) -> None:
+        """Every world to the stance keyframe (trunk at the terrain height of the origin)."""
+        q = self.stance_qpos_t.expand(self.nworld, -1).clone()
+        z0 = self.heights.height_at(q[:, :2])
+        q[:, 2] += z0
+        mask = torch.ones(self.nworld, dtype=torch.bool, device=self.device)
+        self.reset_worlds(mask, q, torch.zeros_like(self.qvel), self.stance_ctrl_t.expand(self.nworld, -1))
+
+    # ------------------------------------------------------------------ queries
+    def geom_in_contact(self, geom_ids: list[int] | torch.Tensor) -> torch.Tensor:
+        """(nworld, len(geom_ids)) bool: geom touches the terrain (signed distance below
+        cfg.contact_dist_threshold_m). A scatter over the contact pool: no host sync."""
+        ids = torch.as_tensor(geom_ids, device=self.device, dtype=torch.long)
+        k = ids.numel()
+        lut = torch.full((self.mjm.ngeom + 1,), -1, dtype=torch.long, device=self.device)
+        lut[ids] = torch.arange(k, device=self.device)
+        return self._contact_scatter(lut, k)
+
+    def _contact_scatter(self, lut: torch.Tensor, k: int) -> torch.Tensor:
+        g = self._con_geom.long()
+        other = torch.where(g[:, 0] == self.terrain_geom, g[:, 1], g[:, 0])
+        col = lut[other.clamp(min=0)]
+        ok = (self._con_slot < self._nacon[0]) & (col >= 0) & (self._con_dist < self.cfg.contact_dist_threshold_m)
+        flat = torch.where(ok, self._con_world.long() * k + col, torch.full_like(col, self.nworld * k))
+        out = torch.zeros(self.nworld * k + 1, dtype=torch.bool, device=self.device)
+        out.index_fill_(0, flat, True)
+        return out[:-1].view(self.nworld, k)
+
+    def bad_worlds(self, max_speed: float = 50.0) -> tuple[torch.Tensor, torch.Tensor]:
+        """(nonfinite_or_exploded, buffer_overflow) per world, as device bool tensors."""
+        finite = torch.isfinite(self.qpos).all(-1) & torch.isfinite(self.qvel).all(-1)
+        exploded = self.qvel[:, :3].abs().amax(-1) > max_speed
+        overflow = (self.overflow & BUFFER_OVERFLOWS) != 0
+        return (~finite) | exploded, overflow
+
+    def solver_limited(self) -> torch.Tensor:
+        return (self.overflow & SOLVER_LIMITS) != 0
+
+    def overflow_report(self) -> dict[str, int]:
+        """Host-side summary of the overflow flags (reads the device: call it when logging)."""
+        flags = self.overflow.cpu().numpy()
+        out = {}
+        for f in mjw.OverflowType:
+            if f.name in ("NONE", "ALL"):
+                continue
+            n = int(((flags & int(f)) != 0).sum())
+            if n:
+                out[f.name] = n
+        return out
+
+    def check_overflow(self) -> dict[str, int]:
+        """Warn (once per call) when any world hit a buffer limit; returns the report."""
+        rep = self.overflow_report()
+        trunc = {k: v for k, v in rep.items() if int(getattr(mjw.OverflowType, k)) & BUFFER_OVERFLOWS}
+        if trunc:
+            warnings.warn(
+                f"mujoco-warp buffer overflow in {trunc} worlds (nconmax={self.nconmax} per world, "
+                f"naconmax={self.d.naconmax}, njmax={self.njmax}); raise sim.nconmax / sim.njmax",
+                RuntimeWarning, stacklevel=2,
+            )
+        return rep
+
+    def ray_heights(self, xy: torch.Tensor, z_from: float = 50.0) -> torch.Tensor:
+        """Terrain height under points ``xy`` (nworld or 1, nray, 2) by vertical ray casts
+        against the terrain geom only (mujoco-warp ``rays``). An independent check of
+        ``heights.height_at``; allocates, so keep it off the step path."""
+        if xy.dim() == 2:
+            xy = xy.unsqueeze(0)
+        nray = xy.shape[1]
+        pnt = torch.cat([xy, torch.full_like(xy[..., :1], z_from)], -1).float().contiguous()
+        vec = torch.zeros_like(pnt)
+        vec[..., 2] = -1.0
+        with wp.ScopedDevice(self.wp_device):
+            pnt_w = wp.from_torch(pnt, dtype=wp.vec3)
+            vec_w = wp.from_torch(vec.contiguous(), dtype=wp.vec3)
+            dist = wp.zeros((self.nworld, nray), dtype=float)
+            geomid = wp.zeros((self.nworld, nray), dtype=int)
+            normal = wp.zeros((self.nworld, nray), dtype=wp.vec3)
+            group = vec6(*[1.0 if i == TERRAIN_GROUP else 0.0 for i in range(6)])  # terrain group only
+            excl = wp.full(nray, -1, dtype=int)
+            mjw.rays(self.m, self.d, pnt_w, vec_w, group, True, excl, dist, geomid, normal)
+        dist_t = wp.to_torch(dist)
+        hit = wp.to_torch(geomid) == self.terrain_geom
+        return torch.where(hit, z_from - dist_t, torch.full_like(dist_t, float("nan")))
+
+    def contact_counts(self) -> tuple[int, int]:
+        """(contacts in the pool, max constraint rows of any world): reads the device."""
+        return int(self.d.nacon.numpy()[0]), int(self.d.nefc.numpy().max())
