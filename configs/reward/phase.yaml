@@ -1,0 +1,24 @@
+# The Phase-Adaptive Gated Reward (paper Sec. II-C). Fields of dhim.envs.config.RewardCfg.
+# R = R_global + w_takeoff R_takeoff + w_flight R_flight + w_land R_land, with
+# G = 1[h <= h_thr], I_up = 1[v_z > v_thr], I_down = 1[v_z < -v_thr],
+# v_thr = alpha sqrt(2 g_moon (h_cmd - h_stance)).
+gated: true
+g_moon_mps2: 1.62
+h_stance_m: 0.28
+h_thr_m: 0.36
+alpha: 0.5
+w_v: 1.0            # velocity tracking exp(-k_v (v_x - v_x_cmd)^2)
+k_v: 4.0
+w_r: 1.0            # regularization: R_reg = c_torque |tau|^2 + c_action_rate |a_t - a_t-1|^2 + c_joint_vel |qdot|^2
+c_torque: 1.0e-4
+c_action_rate: 0.01
+c_joint_vel: 0.0
+w_peak: 1.0         # R_peak = 1[|max h - h_cmd| <= delta_h], once per jump
+delta_h_m: 0.04
+k_z: 4.0            # R_takeoff = exp(-k_z (v_z - v_thr)^2)
+w_f: 1.0            # R_flight = -w_f (roll^2 + pitch^2)
+w_h: 1.0            # R_land = -v_z^2 - w_h max_i h_foot,i
+takeoff_scale: 1.0
+flight_scale: 1.0
+land_scale: 1.0
+termination: 0.0

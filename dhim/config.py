@@ -1,0 +1,100 @@
+"""From the Hydra config tree (configs/) to typed objects: EnvCfg, EstimatorCfg, the rsl-rl
+runner dict. Every script goes through here, so a wrong key fails the same way everywhere:
+at once, with the key's full name."""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from dhim.envs.config import EnvCfg, RewardCfg, Sim2RealCfg
+from dhim.terrain.config import TerrainCfg
+from dhim.utils.config import ConfigError, from_dict
+
+CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs"
+CPU_DEFAULT_NUM_ENVS = 16
+GPU_DEFAULT_NUM_ENVS = 4096
+TOP_LEVEL_KEYS = {"task", "terrain", "reward", "sim2real", "estimator", "algo", "num_envs", "max_iterations",
+                  "seed", "device", "resume", "save_interval", "log_dir"}
+
+
+def compose(overrides: list[str] | None = None) -> DictConfig:
+    """The composed config for ``overrides`` (as on the command line), outside a Hydra app."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    if GlobalHydra.instance().is_initialized():
+        GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
+        cfg = hydra_compose(config_name="config", overrides=list(overrides or []))
+    return cfg
+
+
+def _plain(node: Any) -> Any:
+    return OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else node
+
+
+def check_top_level(cfg: DictConfig) -> None:
+    unknown = sorted(set(cfg.keys()) - TOP_LEVEL_KEYS - {"hydra"})
+    if unknown:
+        raise ConfigError(f"unknown config key {unknown[0]!r} (top-level keys: {', '.join(sorted(TOP_LEVEL_KEYS))})")
+
+
+def resolve_device_and_envs(cfg: DictConfig) -> tuple[str, int]:
+    """``device: auto`` -> cuda when available, else cpu (warns); ``num_envs: auto`` -> 4096 on a
+    GPU, 16 on the CPU."""
+    from dhim.sim.simulator import resolve_device
+
+    device = resolve_device(str(cfg.device))
+    n = cfg.num_envs
+    if n in (None, "auto"):
+        n = GPU_DEFAULT_NUM_ENVS if device.startswith("cuda") else CPU_DEFAULT_NUM_ENVS
+    if isinstance(n, str) or isinstance(n, bool) or int(n) != n or int(n) < 1:
+        raise ConfigError(f"num_envs must be a positive integer or 'auto', got {n!r}")
+    if device == "cpu" and str(cfg.device) == "auto":
+        warnings.warn(
+            f"no CUDA GPU found: running on the CPU with num_envs={int(n)} (warp's CPU backend, ~1 k "
+            "physics steps/s). This is a smoke run; train on a GPU for real results.", RuntimeWarning, stacklevel=2)
+    return device, int(n)
+
+
+def build_env_cfg(cfg: DictConfig, num_envs: int | None = None) -> EnvCfg:
+    """EnvCfg from the ``task``, ``terrain``, ``reward`` and ``sim2real`` groups."""
+    check_top_level(cfg)
+    task = dict(_plain(cfg.task))
+    for k in ("terrain", "reward", "sim2real", "num_envs", "seed"):
+        if k in task:
+            raise ConfigError(f"task.{k} is not set in the task group: use the top-level '{k}' key/group")
+    env = from_dict(EnvCfg, task, "task")
+    if num_envs is None:
+        _, num_envs = resolve_device_and_envs(cfg)
+    env = dataclasses.replace(
+        env,
+        num_envs=int(num_envs),
+        seed=int(cfg.seed),
+        terrain=from_dict(TerrainCfg, _plain(cfg.terrain), "terrain"),
+        reward=from_dict(RewardCfg, _plain(cfg.reward), "reward"),
+        sim2real=from_dict(Sim2RealCfg, _plain(cfg.sim2real), "sim2real"),
+    )
+    env.validate()
+    return env
+
+
+def build_runner_cfg(cfg: DictConfig) -> dict:
+    """The rsl-rl runner dict of ``algo`` with the chosen ``estimator`` put in place."""
+    from dhim.algo import apply_estimator_cfg
+
+    algo = dict(_plain(cfg.algo))
+    runner = apply_estimator_cfg(algo, _plain(cfg.estimator))
+    runner["save_interval"] = int(cfg.save_interval)
+    runner["seed"] = int(cfg.seed)
+    return runner
+
+
+def to_yaml(cfg: DictConfig) -> str:
+    return OmegaConf.to_yaml(cfg, resolve=True)

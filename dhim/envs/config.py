@@ -1,0 +1,213 @@
+"""Configuration of the lunar_pronk task (SPEC §4). Every number of the task is here."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from dhim.sim.config import SimCfg
+from dhim.terrain.config import TerrainCfg
+from dhim.utils.config import ConfigError
+
+
+def _range(path: str, r: list[float], lo: float | None = None) -> None:
+    if len(r) != 2 or r[0] > r[1]:
+        raise ConfigError(f"{path} must be [min, max] with min <= max, got {r}")
+    if lo is not None and r[0] < lo:
+        raise ConfigError(f"{path} must be >= {lo}, got {r}")
+
+
+@dataclass
+class CommandCfg:
+    """Per-episode commands. v_x^cmd is drawn from ``vx_choices_mps`` when that list is not
+    empty (e.g. the paper's treadmill speeds), else uniformly from ``vx_range_mps``."""
+
+    vx_range_mps: list[float] = field(default_factory=lambda: [0.0, 0.7])
+    vx_choices_mps: list[float] = field(default_factory=list)
+    h_cmd_range_m: list[float] = field(default_factory=lambda: [0.5, 0.65])  #: commanded apex CoM height
+
+    def validate(self, path: str) -> None:
+        _range(f"{path}.vx_range_mps", self.vx_range_mps)
+        _range(f"{path}.h_cmd_range_m", self.h_cmd_range_m, 0.0)
+
+
+@dataclass
+class NoiseCfg:
+    """Uniform observation noise, legged_gym style: U(-1, 1) * value * level * obs scale."""
+
+    enabled: bool = True
+    level: float = 1.0
+    ang_vel: float = 0.2
+    gravity: float = 0.05
+    joint_pos: float = 0.01
+    joint_vel: float = 1.5
+
+
+@dataclass
+class ObsCfg:
+    """Observation scales (legged_gym), noise, history lengths and the critic's height scan."""
+
+    lin_vel_scale: float = 2.0
+    ang_vel_scale: float = 0.25
+    joint_pos_scale: float = 1.0
+    joint_vel_scale: float = 0.05
+    h_cmd_scale: float = 1.0
+    noise: NoiseCfg = field(default_factory=NoiseCfg)
+    short_len: int = 6  #: H_s = o_{t-5..t}
+    long_len: int = 15  #: H_l = o_{t-42}, o_{t-39}, ..., o_t
+    long_stride: int = 3
+    scan_points: int = 9  #: height scan: scan_points x scan_points grid around the CoM (yaw frame)
+    scan_spacing_m: float = 0.1
+    clip: float = 100.0
+
+    def validate(self, path: str) -> None:
+        if self.short_len < 1 or self.long_len < 1 or self.long_stride < 1:
+            raise ConfigError(f"{path}: short_len, long_len and long_stride must be >= 1")
+        if self.scan_points < 1:
+            raise ConfigError(f"{path}.scan_points must be >= 1")
+
+
+@dataclass
+class RewardCfg:
+    """The phase-gated reward (SPEC §4). ``gated: false`` is the paper's "w/o Phase Reward"
+    ablation: the same terms, every stage term active at every step (weights 1)."""
+
+    gated: bool = True
+    g_moon_mps2: float = 1.62  #: g in v_thr (nominal lunar gravity, not the randomized one)
+    h_stance_m: float = 0.28  #: CoM height standing at the nominal pose (measured on our MJCF)
+    h_thr_m: float = 0.36  #: near-ground flag G = 1[h <= h_thr]; legs fully extended put the CoM at ~0.345
+    alpha: float = 0.5
+    w_v: float = 1.0
+    k_v: float = 4.0
+    w_r: float = 1.0
+    c_torque: float = 1.0e-4
+    c_action_rate: float = 0.01
+    c_joint_vel: float = 0.0
+    w_peak: float = 1.0  #: weight of the one-time R_peak (the paper's indicator: 1)
+    delta_h_m: float = 0.04
+    k_z: float = 4.0
+    w_f: float = 1.0
+    w_h: float = 1.0
+    takeoff_scale: float = 1.0
+    flight_scale: float = 1.0
+    land_scale: float = 1.0
+    termination: float = 0.0  #: added on a failure (not on a time-out); the paper has none
+
+    def validate(self, path: str) -> None:
+        if self.h_thr_m <= 0 or self.h_stance_m <= 0:
+            raise ConfigError(f"{path}: h_thr_m and h_stance_m must be > 0")
+        if self.delta_h_m < 0 or self.k_v < 0 or self.k_z < 0:
+            raise ConfigError(f"{path}: delta_h_m, k_v and k_z must be >= 0")
+
+
+@dataclass
+class TerminationCfg:
+    contact_classes: list[str] = field(default_factory=lambda: ["trunk", "thigh"])  #: terminate on terrain contact
+    tilt_limit_rad: float = 1.0  #: terminate when the trunk's z axis is this far from vertical
+    max_speed_mps: float = 50.0  #: a world faster than this has blown up: reset and count it
+
+    def validate(self, path: str) -> None:
+        from dhim.sim.config import ROBOT_COLLISION_CLASSES
+
+        bad = [c for c in self.contact_classes if c not in ROBOT_COLLISION_CLASSES]
+        if bad:
+            raise ConfigError(f"{path}.contact_classes: unknown class {bad[0]!r}")
+
+
+@dataclass
+class GravityDRCfg:
+    """g ~ U(range) per world, redrawn at every reset. Default range: the MATRIX cable tension
+    fluctuates by 0-1.2 kg-equivalent on the 12.5 kg robot (paper Sec. IV-B), i.e. up to
+    1.2 * 9.81 / 12.5 = 0.94 m/s^2 of effective gravity: 1.62 +- 0.94."""
+
+    enabled: bool = False
+    range_mps2: list[float] = field(default_factory=lambda: [0.68, 2.56])
+
+    def validate(self, path: str) -> None:
+        _range(f"{path}.range_mps2", self.range_mps2, 0.0)
+
+
+@dataclass
+class DisturbanceCfg:
+    """Phase-triggered downward force on the trunk when a world enters the takeoff or the
+    landing phase (paper Sec. IV-B: cable slack near those transitions). Magnitude default:
+    up to the measured 1.2 kg-equivalent tension fluctuation, 1.2 * 9.81 = 11.8 N."""
+
+    enabled: bool = False
+    probability: float = 0.5
+    force_range_n: list[float] = field(default_factory=lambda: [3.0, 11.8])
+    duration_range_s: list[float] = field(default_factory=lambda: [0.02, 0.1])
+    on_takeoff: bool = True
+    on_landing: bool = True
+
+    def validate(self, path: str) -> None:
+        if not 0.0 <= self.probability <= 1.0:
+            raise ConfigError(f"{path}.probability must be in [0, 1], got {self.probability}")
+        _range(f"{path}.force_range_n", self.force_range_n, 0.0)
+        _range(f"{path}.duration_range_s", self.duration_range_s, 0.0)
+
+
+@dataclass
+class Sim2RealCfg:
+    """The paper's real-world ablation: none / dr / pd / dr_pd (configs/sim2real/)."""
+
+    name: str = "none"
+    gravity: GravityDRCfg = field(default_factory=GravityDRCfg)
+    disturbance: DisturbanceCfg = field(default_factory=DisturbanceCfg)
+
+
+@dataclass
+class DomainRandCfg:
+    friction_enabled: bool = True
+    friction_range: list[float] = field(default_factory=lambda: [0.5, 1.25])  #: foot friction (legged_gym range)
+
+    def validate(self, path: str) -> None:
+        _range(f"{path}.friction_range", self.friction_range, 0.0)
+
+
+@dataclass
+class SpawnCfg:
+    xy_noise_m: float = 0.5  #: uniform offset from the patch origin
+    random_yaw: bool = True
+    joint_noise_rad: float = 0.05
+    height_offset_m: float = 0.01  #: dropped from this far above the stance height
+
+
+@dataclass
+class LandingCfg:
+    """Touchdown bookkeeping: a touchdown is the first foot contact after at least
+    ``min_air_steps`` policy steps with no foot on the ground; it is a success when roll and
+    pitch are both within ``roll_pitch_tol_rad``."""
+
+    min_air_steps: int = 5
+    roll_pitch_tol_rad: float = 0.25
+
+
+@dataclass
+class EnvCfg:
+    num_envs: int = 4096
+    seed: int = 1
+    episode_length_s: float = 20.0
+    action_scale: float = 0.25
+    clip_actions: float = 100.0
+    #: nominal pose q-bar (FR, FL, RR, RL x hip, thigh, calf) [rad]
+    default_joint_pos: list[float] = field(
+        default_factory=lambda: [-0.1, 0.8, -1.5, 0.1, 0.8, -1.5, -0.1, 1.0, -1.5, 0.1, 1.0, -1.5]
+    )
+    sim: SimCfg = field(default_factory=SimCfg)
+    terrain: TerrainCfg = field(default_factory=TerrainCfg)
+    commands: CommandCfg = field(default_factory=CommandCfg)
+    obs: ObsCfg = field(default_factory=ObsCfg)
+    reward: RewardCfg = field(default_factory=RewardCfg)
+    termination: TerminationCfg = field(default_factory=TerminationCfg)
+    sim2real: Sim2RealCfg = field(default_factory=Sim2RealCfg)
+    domain_rand: DomainRandCfg = field(default_factory=DomainRandCfg)
+    spawn: SpawnCfg = field(default_factory=SpawnCfg)
+    landing: LandingCfg = field(default_factory=LandingCfg)
+
+    def validate(self, path: str = "") -> None:
+        if self.num_envs < 1:
+            raise ConfigError(f"{path + '.' if path else ''}num_envs must be >= 1, got {self.num_envs}")
+        if len(self.default_joint_pos) != 12:
+            raise ConfigError("default_joint_pos must have 12 entries")
+        if self.episode_length_s <= 0:
+            raise ConfigError("episode_length_s must be > 0")

@@ -1,0 +1,451 @@
+"""lunar_pronk: continuous pronking of the A1 under lunar gravity, as an rsl-rl 5.5 VecEnv.
+
+One ``step`` = write joint targets, one graph launch of the physics, then tensor code for
+state, jump bookkeeping, the phase-gated reward, terminations, disturbances, masked resets
+and observations. Nothing on this path waits for the host: resets and randomization are
+masked writes over all worlds, and per-episode statistics are accumulated on the device
+(``episode_extras="accumulate"``) or, for plain rsl-rl runners, handed over as tensors
+indexed by the done mask (``episode_extras="indexed"``, rsl-rl's logger syncs anyway).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import torch
+from rsl_rl.env import VecEnv
+from tensordict import TensorDict
+
+from dhim.envs import rewards as R
+from dhim.envs.config import EnvCfg
+from dhim.envs.math_utils import quat_rotate, quat_rotate_inverse, yaw_quat
+from dhim.sim.model import HeightField
+from dhim.sim.simulator import Simulator
+from dhim.terrain import TerrainCurriculum, generate_terrain
+
+#: reward terms whose per-episode sums are logged (rate per second of episode)
+REWARD_TERMS = ("velocity", "regularization", "peak", "takeoff", "flight", "land", "termination")
+#: layout of o_t (45)
+OBS_SLICES = {"command": (0, 3), "ang_vel": (3, 6), "gravity": (6, 9), "joint_pos": (9, 21),
+              "joint_vel": (21, 33), "last_action": (33, 45)}
+OBS_DIM = 45
+
+
+class LunarPronkEnv(VecEnv):
+    """The task of SPEC §4 over ``cfg.num_envs`` MuJoCo-Warp worlds."""
+
+    def __init__(self, cfg: EnvCfg, device: str | None = None, episode_extras: str = "indexed"):
+        cfg.validate()
+        self.cfg = cfg
+        self.episode_extras = episode_extras
+        self.terrain_map = None
+        hf = None
+        if cfg.terrain.kind != "plane":
+            self.terrain_map = generate_terrain(cfg.terrain, cfg.terrain.seed)
+            hf = HeightField(self.terrain_map.heights_m, self.terrain_map.cell_size_m)
+        sim_cfg = replace(cfg.sim, randomize_friction=cfg.sim.randomize_friction or cfg.domain_rand.friction_enabled)
+        self.sim = Simulator(sim_cfg, cfg.num_envs, hf, device)
+        self.device = self.sim.device
+        self.num_envs = cfg.num_envs
+        self.num_actions = 12
+        self.dt = self.sim.dt
+        self.max_episode_length = int(math.ceil(cfg.episode_length_s / self.dt))
+        self.gen = torch.Generator(device=self.device)
+        self.gen.manual_seed(int(cfg.seed))
+        n, dev = self.num_envs, self.device
+
+        self.curriculum = None
+        if self.terrain_map is not None:
+            self.curriculum = TerrainCurriculum(
+                cfg.terrain.curriculum, n, self.terrain_map, dev, generator=self.gen,
+                enabled=cfg.terrain.kind == "curriculum",
+            )
+
+        # constants
+        self.default_q = torch.tensor(cfg.default_joint_pos, device=dev)
+        s = self.sim
+        self.foot_geoms = torch.tensor(s.foot_geoms, device=dev)
+        bad_geoms = [g for c in cfg.termination.contact_classes for g in s.geoms_by_class[c] if g in s.colliding_geoms]
+        self._bad_lut = self._lut(bad_geoms)
+        self._foot_lut = self._lut(s.foot_geoms)
+        self.foot_radius = float(s.mjm.geom_size[s.foot_geoms[0], 0])
+        k = cfg.obs.scan_points
+        ax = (torch.arange(k, device=dev, dtype=torch.float32) - (k - 1) / 2) * cfg.obs.scan_spacing_m
+        gx, gy = torch.meshgrid(ax, ax, indexing="ij")
+        self.scan_offsets = torch.stack([gx.ravel(), gy.ravel(), torch.zeros_like(gx.ravel())], -1)  # (P, 3)
+        self._noise_vec = self._make_noise_vec()
+        self.obs_scale_vec = self._make_obs_scale()
+
+        # per-env state
+        z = lambda *shape, dtype=torch.float32: torch.zeros(*shape, device=dev, dtype=dtype)  # noqa: E731
+        self.episode_length_buf = z(n, dtype=torch.long)
+        self.actions = z(n, 12)
+        self.last_actions = z(n, 12)
+        self.vx_cmd = z(n)
+        self.h_cmd = z(n)
+        self.gravity_mps2 = torch.full((n,), cfg.sim.gravity_mps2, device=dev)
+        self.friction = torch.full((n,), float(s.mjm.geom_friction[s.foot_geoms[0], 0]), device=dev)
+        self.disturb_force = z(n, 3)  # world frame [N]
+        self.disturb_steps = z(n, dtype=torch.long)
+        self.prev_w_takeoff = z(n)
+        self.prev_w_land = z(n)
+        # jump bookkeeping
+        self.in_flight = z(n, dtype=torch.bool)
+        self.apex_h = z(n)
+        self.jump_count = z(n)
+        self.apex_err_sum = z(n)
+        self.air_steps = z(n, dtype=torch.long)
+        self.landings = z(n)
+        self.landing_successes = z(n)
+        self.touchdown_roll = z(n)
+        self.touchdown_pitch = z(n)
+        self.episode_sums = {k: z(n) for k in REWARD_TERMS}
+        # history ring: newest frame at self._ptr
+        self._ring_len = (cfg.obs.long_len - 1) * cfg.obs.long_stride + 1
+        self._ring_len = max(self._ring_len, cfg.obs.short_len)
+        self._ring = z(n, self._ring_len, OBS_DIM)
+        self._ptr = 0
+        # logging accumulators (device)
+        self._acc: dict[str, torch.Tensor] = {}
+        self.bad_world_counts = {"nonfinite": z((), dtype=torch.long), "overflow": z((), dtype=torch.long)}
+
+        self.extras: dict = {}
+        self._update_state()
+        self.reset()
+
+    # ------------------------------------------------------------------ helpers
+    def _lut(self, geoms: list[int]) -> tuple[torch.Tensor, int]:
+        lut = torch.full((self.sim.mjm.ngeom + 1,), -1, dtype=torch.long, device=self.device)
+        lut[torch.as_tensor(geoms, dtype=torch.long, device=self.device)] = torch.arange(len(geoms), device=self.device)
+        return lut, len(geoms)
+
+    def _rand(self, lo: float, hi: float, *shape: int) -> torch.Tensor:
+        return lo + (hi - lo) * torch.rand(*shape, device=self.device, generator=self.gen)
+
+    def _make_obs_scale(self) -> torch.Tensor:
+        o = self.cfg.obs
+        v = torch.ones(OBS_DIM, device=self.device)
+        v[0:2] = o.lin_vel_scale
+        v[2] = o.h_cmd_scale
+        v[3:6] = o.ang_vel_scale
+        v[9:21] = o.joint_pos_scale
+        v[21:33] = o.joint_vel_scale
+        return v
+
+    def _make_noise_vec(self) -> torch.Tensor:
+        o, nz = self.cfg.obs, self.cfg.obs.noise
+        v = torch.zeros(OBS_DIM, device=self.device)
+        if nz.enabled:
+            v[3:6] = nz.ang_vel * o.ang_vel_scale
+            v[6:9] = nz.gravity
+            v[9:21] = nz.joint_pos * o.joint_pos_scale
+            v[21:33] = nz.joint_vel * o.joint_vel_scale
+            v *= nz.level
+        return v
+
+    # ------------------------------------------------------------------ state
+    def _update_state(self) -> None:
+        s = self.sim
+        q = s.qpos
+        self.base_pos = q[:, 0:3]
+        self.base_quat = q[:, 3:7]
+        self.base_lin_vel_w = s.qvel[:, 0:3]
+        self.base_lin_vel_b = quat_rotate_inverse(self.base_quat, self.base_lin_vel_w)
+        self.base_ang_vel_b = s.qvel[:, 3:6]  # free joint: angular velocity in the body frame
+        down = torch.tensor([0.0, 0.0, -1.0], device=self.device).expand(self.num_envs, 3)
+        self.projected_gravity = quat_rotate_inverse(self.base_quat, down)
+        self.joint_pos = q[:, 7:19]
+        self.joint_vel = s.qvel[:, 6:18]
+        self.com_w = s.subtree_com[:, s.trunk_body]
+        self.com_height = self.com_w[:, 2] - s.heights.height_at(self.com_w[:, :2])  #: h [m]
+        self.v_z = self.base_lin_vel_w[:, 2]
+        feet = s.geom_xpos[:, self.foot_geoms]  # (N, 4, 3)
+        self.foot_heights = feet[..., 2] - self.foot_radius - s.heights.height_at(feet[..., :2])
+        self.foot_contact = s._contact_scatter(*self._foot_lut)
+        self.roll, self.pitch = R.roll_pitch_from_quat(self.base_quat)
+
+    # ------------------------------------------------------------------ VecEnv
+    def get_observations(self) -> TensorDict:
+        return self._obs
+
+    def step(self, actions: torch.Tensor):
+        cfg = self.cfg
+        a = actions.clamp(-cfg.clip_actions, cfg.clip_actions)
+        self.last_actions = self.actions
+        self.actions = a
+        self._apply_disturbance()
+        self.sim.step(self.default_q + cfg.action_scale * a)
+        self.episode_length_buf = self.episode_length_buf + 1
+        self._update_state()
+
+        nonfinite, overflow = self.sim.bad_worlds(cfg.termination.max_speed_mps)
+        bad = nonfinite | overflow
+        self.bad_world_counts = {"nonfinite": self.bad_world_counts["nonfinite"] + nonfinite.sum(),
+                                 "overflow": self.bad_world_counts["overflow"] + overflow.sum()}
+
+        jump_ended, touchdown, landing_ok = self._update_jumps()
+        terminated = self._terminated() | bad
+        time_out = (self.episode_length_buf >= self.max_episode_length) & ~terminated
+        dones = terminated | time_out
+        rew = self._reward(jump_ended, terminated)
+        rew = torch.where(bad, torch.zeros_like(rew), torch.nan_to_num(rew, 0.0, 0.0, 0.0))
+        self._trigger_disturbance()
+
+        self.extras = {"time_outs": time_out}
+        self._episode_end(dones, time_out)
+        self._reset(dones)
+        self._compute_obs(reset_mask=dones)
+        return self._obs, rew, dones, self.extras
+
+    def reset(self) -> tuple[TensorDict, dict]:
+        mask = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
+        self._reset(mask)
+        self._compute_obs(reset_mask=mask)
+        return self._obs, self.extras
+
+    # ------------------------------------------------------------------ jumps
+    def _update_jumps(self):
+        rc = self.cfg.reward
+        near = self.com_height <= rc.h_thr_m
+        flying = ~near
+        start = flying & ~self.in_flight
+        self.apex_h = torch.where(start, self.com_height, torch.where(flying, torch.maximum(self.apex_h, self.com_height), self.apex_h))
+        jump_ended = near & self.in_flight
+        self.in_flight = flying
+        self.jump_count += jump_ended.float()
+        self.apex_err_sum += torch.where(jump_ended, (self.apex_h - self.h_cmd).abs(), torch.zeros_like(self.apex_h))
+
+        any_contact = self.foot_contact.any(-1)
+        touchdown = any_contact & (self.air_steps >= self.cfg.landing.min_air_steps)
+        self.air_steps = torch.where(any_contact, torch.zeros_like(self.air_steps), self.air_steps + 1)
+        tol = self.cfg.landing.roll_pitch_tol_rad
+        landing_ok = touchdown & (self.roll.abs() <= tol) & (self.pitch.abs() <= tol)
+        self.landings += touchdown.float()
+        self.landing_successes += landing_ok.float()
+        self.touchdown_roll = torch.where(touchdown, self.roll, self.touchdown_roll)
+        self.touchdown_pitch = torch.where(touchdown, self.pitch, self.touchdown_pitch)
+        self.last_jump_ended, self.last_touchdown, self.last_landing_ok = jump_ended, touchdown, landing_ok
+        return jump_ended, touchdown, landing_ok
+
+    # ------------------------------------------------------------------ reward
+    def phase(self):
+        """(v_thr, G, I_up, I_down) of the current state."""
+        rc = self.cfg.reward
+        v_thr = R.takeoff_velocity_threshold(self.h_cmd, rc.h_stance_m, rc.g_moon_mps2, rc.alpha)
+        g, up, down = R.phase_indicators(self.com_height, self.v_z, rc.h_thr_m, v_thr)
+        return v_thr, g, up, down
+
+    def _reward(self, jump_ended: torch.Tensor, terminated: torch.Tensor) -> torch.Tensor:
+        rc = self.cfg.reward
+        v_thr, g, up, down = self.phase()
+        if rc.gated:
+            w_takeoff, w_flight, w_land = R.phase_weights(g, up, down)
+        else:
+            w_takeoff = w_flight = w_land = torch.ones_like(g)
+        self.w_takeoff, self.w_land = w_takeoff, w_land
+        terms = {
+            "velocity": rc.w_v * R.velocity_tracking(self.base_lin_vel_b[:, 0], self.vx_cmd, rc.k_v),
+            "regularization": -rc.w_r * R.regularization(
+                self.sim.actuator_force, self.actions, self.last_actions, self.joint_vel,
+                rc.c_torque, rc.c_action_rate, rc.c_joint_vel),
+            "peak": rc.w_peak * R.peak_bonus(self.apex_h, self.h_cmd, rc.delta_h_m, jump_ended),
+            "takeoff": rc.takeoff_scale * w_takeoff * R.takeoff_reward(self.v_z, v_thr, rc.k_z),
+            "flight": rc.flight_scale * w_flight * R.flight_reward(self.roll, self.pitch, rc.w_f),
+            "land": rc.land_scale * w_land * R.landing_reward(self.v_z, self.foot_heights.clamp(min=0.0), rc.w_h),
+            "termination": rc.termination * terminated.float(),
+        }
+        total = torch.zeros(self.num_envs, device=self.device)
+        for k, v in terms.items():
+            v = torch.nan_to_num(v, 0.0, 0.0, 0.0)
+            self.episode_sums[k] += v
+            total = total + v
+        self.reward_terms = terms
+        return total
+
+    # ------------------------------------------------------------------ terminations
+    def _terminated(self) -> torch.Tensor:
+        bad_contact = self.sim._contact_scatter(*self._bad_lut).any(-1)
+        tilt = self.projected_gravity[:, 2] > -math.cos(self.cfg.termination.tilt_limit_rad)
+        return bad_contact | tilt
+
+    # ------------------------------------------------------------------ disturbances
+    def _trigger_disturbance(self) -> None:
+        """Start a pulse when a world enters the takeoff or landing phase (rising edge of its
+        phase weight), with the configured probability, unless one is running."""
+        dc = self.cfg.sim2real.disturbance
+        v_thr, g, up, down = self.phase()
+        w_takeoff, _, w_land = R.phase_weights(g, up, down)
+        entered = torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
+        if dc.on_takeoff:
+            entered |= (w_takeoff > 0.5) & (self.prev_w_takeoff < 0.5)
+        if dc.on_landing:
+            entered |= (w_land > 0.5) & (self.prev_w_land < 0.5)
+        self.prev_w_takeoff, self.prev_w_land = w_takeoff, w_land
+        self.entered_phase = entered
+        if not dc.enabled:
+            return
+        start = entered & (self.disturb_steps <= 0) & (torch.rand(self.num_envs, device=self.device, generator=self.gen) < dc.probability)
+        f = self._rand(*dc.force_range_n, self.num_envs)
+        steps = (self._rand(*dc.duration_range_s, self.num_envs) / self.dt).round().long().clamp(min=1)
+        self.disturb_steps = torch.where(start, steps, self.disturb_steps)
+        fz = torch.where(start, -f, self.disturb_force[:, 2])
+        self.disturb_force = torch.stack([torch.zeros_like(fz), torch.zeros_like(fz), fz], -1)
+
+    def _apply_disturbance(self) -> None:
+        active = self.disturb_steps > 0
+        force = torch.where(active.unsqueeze(-1), self.disturb_force, torch.zeros_like(self.disturb_force))
+        self.disturb_force = force
+        self.sim.xfrc_applied[:, self.sim.trunk_body, 0:3] = force
+        self.disturb_steps = (self.disturb_steps - 1).clamp(min=0)
+        self.disturb_active = active
+
+    # ------------------------------------------------------------------ resets
+    def _episode_end(self, dones: torch.Tensor, time_out: torch.Tensor) -> None:
+        """Per-episode statistics of the envs that are done now, and the curriculum update."""
+        ep_s = self.episode_length_buf.float() * self.dt
+        landing_rate = self.landing_successes / self.landings.clamp(min=1.0)
+        apex_err = self.apex_err_sum / self.jump_count.clamp(min=1.0)
+        stats = {f"rew_{k}": v / ep_s.clamp(min=self.dt) for k, v in self.episode_sums.items()}
+        stats.update({
+            "survival_s": ep_s, "time_out": time_out.float(), "jumps": self.jump_count,
+            "landing_success": landing_rate, "peak_height_error_m": apex_err,
+        })
+        valid = {"landing_success": self.landings > 0, "peak_height_error_m": self.jump_count > 0}
+        if self.curriculum is not None:
+            stats["terrain_level"] = self.curriculum.levels.float()
+            ls = torch.where(self.landings > 0, landing_rate, torch.full_like(landing_rate, float("nan")))
+            self.curriculum.update(dones, ep_s, self.cfg.episode_length_s, ls)
+        if self.episode_extras == "accumulate":
+            for k, v in stats.items():
+                m = dones & valid.get(k, dones)
+                add = torch.stack([torch.where(m, v, torch.zeros_like(v)).sum(), m.float().sum()])
+                self._acc[k] = self._acc[k] + add if k in self._acc else add
+        else:
+            self.extras["episode"] = {k: v[dones & valid.get(k, dones)] for k, v in stats.items()}
+
+    def pop_episode_stats(self) -> dict[str, float]:
+        """Means over the episodes finished since the last call (``accumulate`` mode); one
+        device read. Also the bad-world counters and the curriculum level distribution."""
+        out = {}
+        if self._acc:
+            keys = list(self._acc)
+            vals = torch.stack([self._acc[k] for k in keys]).cpu()
+            for k, (s, c) in zip(keys, vals.tolist()):
+                if c > 0:
+                    out[k] = s / c
+            self._acc = {}  # fresh tensors: the old ones may be inference tensors
+        counts = torch.stack(list(self.bad_world_counts.values())).cpu().tolist()
+        for k, v in zip(self.bad_world_counts, counts):
+            out[f"reset_{k}_worlds"] = float(v)
+        self.bad_world_counts = {k: torch.zeros((), dtype=torch.long, device=self.device) for k in self.bad_world_counts}
+        return out
+
+    def _reset(self, mask: torch.Tensor) -> None:
+        cfg, n, dev = self.cfg, self.num_envs, self.device
+        m1 = mask.unsqueeze(-1)
+        # commands
+        cc = cfg.commands
+        if cc.vx_choices_mps:
+            choices = torch.tensor(cc.vx_choices_mps, device=dev)
+            idx = torch.randint(len(cc.vx_choices_mps), (n,), device=dev, generator=self.gen)
+            vx = choices[idx]
+        else:
+            vx = self._rand(*cc.vx_range_mps, n)
+        self.vx_cmd = torch.where(mask, vx, self.vx_cmd)
+        self.h_cmd = torch.where(mask, self._rand(*cc.h_cmd_range_m, n), self.h_cmd)
+        # gravity
+        gc = cfg.sim2real.gravity
+        g = self._rand(*gc.range_mps2, n) if gc.enabled else torch.full((n,), cfg.sim.gravity_mps2, device=dev)
+        self.gravity_mps2 = torch.where(mask, g, self.gravity_mps2)
+        self.sim.gravity[:, 2] = -self.gravity_mps2
+        # friction of the feet
+        if self.cfg.domain_rand.friction_enabled:
+            mu = self._rand(*cfg.domain_rand.friction_range, n)
+            self.friction = torch.where(mask, mu, self.friction)
+            fr = self.sim.geom_friction
+            fr[:, self.foot_geoms, 0] = self.friction.unsqueeze(-1)
+        # spawn pose
+        sc = cfg.spawn
+        origin = self.curriculum.env_origins() if self.curriculum is not None else torch.zeros(n, 3, device=dev)
+        xy = origin[:, :2] + self._rand(-sc.xy_noise_m, sc.xy_noise_m, n, 2)
+        yaw = self._rand(-math.pi, math.pi, n) if sc.random_yaw else torch.zeros(n, device=dev)
+        ground = self.sim.heights.height_at(xy)
+        qpos = self.sim.stance_qpos_t.expand(n, -1).clone()
+        qpos[:, 0:2] = xy
+        qpos[:, 2] = ground + self.sim.stance_qpos_t[2] + sc.height_offset_m
+        qpos[:, 3:7] = yaw_quat(yaw)
+        qpos[:, 7:19] = self.default_q + self._rand(-sc.joint_noise_rad, sc.joint_noise_rad, n, 12)
+        qvel = torch.zeros_like(self.sim.qvel)
+        self.sim.reset_worlds(mask, qpos, qvel, ctrl=qpos[:, 7:19])
+        # bookkeeping
+        zero = torch.zeros(n, device=dev)
+        self.episode_length_buf = torch.where(mask, torch.zeros_like(self.episode_length_buf), self.episode_length_buf)
+        self.actions = torch.where(m1, torch.zeros_like(self.actions), self.actions)
+        self.last_actions = torch.where(m1, torch.zeros_like(self.last_actions), self.last_actions)
+        self.disturb_steps = torch.where(mask, torch.zeros_like(self.disturb_steps), self.disturb_steps)
+        self.disturb_force = torch.where(m1, torch.zeros_like(self.disturb_force), self.disturb_force)
+        for name in ("jump_count", "apex_err_sum", "landings", "landing_successes", "apex_h",
+                     "prev_w_takeoff", "prev_w_land", "touchdown_roll", "touchdown_pitch"):
+            setattr(self, name, torch.where(mask, zero, getattr(self, name)))
+        self.in_flight = self.in_flight & ~mask
+        self.air_steps = torch.where(mask, torch.zeros_like(self.air_steps), self.air_steps)
+        for k in self.episode_sums:
+            self.episode_sums[k] = torch.where(mask, zero, self.episode_sums[k])
+        self._update_state()
+
+    # ------------------------------------------------------------------ observations
+    def _proprio(self) -> torch.Tensor:
+        """Clean o_t (45), scaled."""
+        cmd = torch.stack([self.vx_cmd, torch.zeros_like(self.vx_cmd), self.h_cmd], -1)
+        o = torch.cat([cmd, self.base_ang_vel_b, self.projected_gravity, self.joint_pos - self.default_q,
+                       self.joint_vel, self.actions], -1)
+        return o * self.obs_scale_vec
+
+    def _compute_obs(self, reset_mask: torch.Tensor) -> None:
+        oc = self.cfg.obs
+        clean = self._proprio()
+        noise = (2.0 * torch.rand(clean.shape, device=self.device, generator=self.gen) - 1.0) * self._noise_vec
+        o = (clean + noise).clamp(-oc.clip, oc.clip)
+        # history ring: newest at _ptr; a reset env's ring holds only its first frame
+        self._ptr = (self._ptr + 1) % self._ring_len
+        self._ring[:, self._ptr] = o
+        self._ring = torch.where(reset_mask.view(-1, 1, 1), o.unsqueeze(1).expand_as(self._ring), self._ring)
+        L = self._ring_len
+        short_idx = [(self._ptr - k) % L for k in range(oc.short_len - 1, -1, -1)]
+        long_idx = [(self._ptr - k * oc.long_stride) % L for k in range(oc.long_len - 1, -1, -1)]
+        short = self._ring[:, short_idx].reshape(self.num_envs, -1)
+        long = self._ring[:, long_idx].reshape(self.num_envs, -1)
+
+        # privileged critic input
+        yaw_q = yaw_quat(torch.atan2(
+            2.0 * (self.base_quat[:, 0] * self.base_quat[:, 3] + self.base_quat[:, 1] * self.base_quat[:, 2]),
+            1.0 - 2.0 * (self.base_quat[:, 2] ** 2 + self.base_quat[:, 3] ** 2)))
+        pts = self.com_w.unsqueeze(1) + quat_rotate(yaw_q.unsqueeze(1).expand(-1, self.scan_offsets.shape[0], -1),
+                                                    self.scan_offsets.unsqueeze(0).expand(self.num_envs, -1, -1))
+        scan = (self.com_w[:, 2:3] - self.sim.heights.height_at(pts[..., :2]) - self.cfg.reward.h_stance_m).clamp(-1.0, 1.0)
+        critic = torch.cat([
+            clean,
+            self.base_lin_vel_b * oc.lin_vel_scale,
+            self.com_height.unsqueeze(-1),
+            (self.gravity_mps2 / self.cfg.reward.g_moon_mps2).unsqueeze(-1),
+            self.disturb_force * 0.1,
+            self.friction.unsqueeze(-1),
+            self.foot_contact.float(),
+            self.foot_heights.clamp(-1.0, 1.0),
+            scan,
+        ], -1)
+        target = torch.cat([self.base_lin_vel_b, self.com_height.unsqueeze(-1)], -1)
+        self._obs = TensorDict(
+            {"policy": o, "critic": torch.nan_to_num(critic), "short_hist": short, "long_hist": long,
+             "est_target": torch.nan_to_num(target)},
+            batch_size=[self.num_envs], device=self.device,
+        )
+
+    # ------------------------------------------------------------------ misc
+    @property
+    def num_obs(self) -> int:
+        return OBS_DIM
+
+    def close(self) -> None:
+        pass

@@ -1,0 +1,74 @@
+"""The Phase-Adaptive Gated Reward (paper Sec. II-C), as small pure tensor functions.
+
+Every function takes tensors of shape (N,) (or (N, k)) and returns (N,). Symbols follow the
+paper: h = CoM height above the terrain [m], v_z = vertical CoM velocity [m/s] (world frame),
+h_thr = near-ground threshold, v_thr = alpha * sqrt(2 g_moon (h_cmd - h_stance)).
+"""
+
+from __future__ import annotations
+
+import torch
+
+
+def takeoff_velocity_threshold(h_cmd: torch.Tensor, h_stance: float, g_moon: float, alpha: float) -> torch.Tensor:
+    """v_thr = alpha * sqrt(2 g_moon (h_cmd - h_stance)), clamped at 0 under the root."""
+    return alpha * torch.sqrt(2.0 * g_moon * (h_cmd - h_stance).clamp(min=0.0))
+
+
+def phase_indicators(h: torch.Tensor, v_z: torch.Tensor, h_thr: float, v_thr: torch.Tensor):
+    """(G, I_up, I_down) as float tensors: G = 1[h <= h_thr], I_up = 1[v_z > v_thr],
+    I_down = 1[v_z < -v_thr]."""
+    g = (h <= h_thr).float()
+    up = (v_z > v_thr).float()
+    down = (v_z < -v_thr).float()
+    return g, up, down
+
+
+def phase_weights(g: torch.Tensor, up: torch.Tensor, down: torch.Tensor):
+    """(w_takeoff, w_flight, w_land) = (G I_up, 1 - G, G I_down)."""
+    return g * up, 1.0 - g, g * down
+
+
+def velocity_tracking(v_x: torch.Tensor, v_x_cmd: torch.Tensor, k_v: float) -> torch.Tensor:
+    """exp(-k_v (v_x - v_x_cmd)^2)."""
+    return torch.exp(-k_v * (v_x - v_x_cmd).square())
+
+
+def regularization(torques: torch.Tensor, action: torch.Tensor, last_action: torch.Tensor, joint_vel: torch.Tensor,
+                   c_torque: float, c_action_rate: float, c_joint_vel: float) -> torch.Tensor:
+    """R_reg = c_torque sum tau^2 + c_action_rate sum (a_t - a_{t-1})^2 + c_joint_vel sum qdot^2 (>= 0)."""
+    return (
+        c_torque * torques.square().sum(-1)
+        + c_action_rate * (action - last_action).square().sum(-1)
+        + c_joint_vel * joint_vel.square().sum(-1)
+    )
+
+
+def peak_bonus(apex_h: torch.Tensor, h_cmd: torch.Tensor, delta_h: float, jump_ended: torch.Tensor) -> torch.Tensor:
+    """R_peak = 1[|max h over the jump - h_cmd| <= delta_h], paid only at the step a jump ends."""
+    hit = ((apex_h - h_cmd).abs() <= delta_h).float()
+    return hit * jump_ended.float()
+
+
+def takeoff_reward(v_z: torch.Tensor, v_thr: torch.Tensor, k_z: float) -> torch.Tensor:
+    """R_takeoff = exp(-k_z (v_z - v_thr)^2)."""
+    return torch.exp(-k_z * (v_z - v_thr).square())
+
+
+def flight_reward(roll: torch.Tensor, pitch: torch.Tensor, w_f: float) -> torch.Tensor:
+    """R_flight = -w_f (roll^2 + pitch^2)."""
+    return -w_f * (roll.square() + pitch.square())
+
+
+def landing_reward(v_z: torch.Tensor, foot_heights: torch.Tensor, w_h: float) -> torch.Tensor:
+    """R_land = -v_z^2 - w_h max_i h_foot,i (foot heights above the terrain, (N, 4))."""
+    return -v_z.square() - w_h * foot_heights.amax(-1)
+
+
+def roll_pitch_from_quat(q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Roll and pitch [rad] of a (w, x, y, z) quaternion, ZYX Euler convention."""
+    w, x, y, z = q.unbind(-1)
+    roll = torch.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    pitch = torch.asin((2.0 * (w * y - z * x)).clamp(-1.0, 1.0))
+    return roll, pitch
+

@@ -1,0 +1,312 @@
+"""Training: our rsl-rl runner (sync-light logging, honest timing, checkpoints that carry the
+config, resume) and the function behind ``scripts/train.py``."""
+
+from __future__ import annotations
+
+import datetime
+import glob
+import os
+import re
+import statistics
+import time
+from pathlib import Path
+from typing import Any
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+from rsl_rl.runners import OnPolicyRunner
+
+from dhim.config import build_env_cfg, build_runner_cfg, resolve_device_and_envs
+from dhim.utils.config import ConfigError, to_dict
+
+CHECKPOINT_VERSION = 1
+#: config keys a resumed run may change (everything else must match the checkpoint)
+RESUME_MUTABLE = ("max_iterations", "device", "num_envs", "resume", "log_dir", "save_interval")
+
+
+def _sync(device: str) -> None:
+    if str(device).startswith("cuda"):
+        torch.cuda.synchronize()
+
+
+class DhimRunner(OnPolicyRunner):
+    """rsl-rl's OnPolicyRunner with our loop around its algorithm API.
+
+    Differences that matter: the rollout never waits for the host (episode statistics are
+    accumulated on the device by the env and read once per iteration); collection and
+    learning times are measured with a device sync at their boundaries, so they are true;
+    checkpoints hold the resolved config and the number of completed iterations, and
+    ``load`` continues from the next iteration; one progress line per iteration; TensorBoard
+    gets every reward term, estimator loss/MSE, terrain level distribution, survival/landing
+    metrics, throughput and the simulator's overflow/NaN counters.
+    """
+
+    def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu",
+                 config: dict | None = None, print_every: int = 1):
+        super().__init__(env, train_cfg, log_dir=None, device=device)  # no rsl-rl log writer
+        self.log_dir = log_dir
+        self.config = config or {}
+        self.print_every = print_every
+        self.writer = None
+        self.last_collect_time = 0.0
+        self.last_learn_time = 0.0
+        self._iter_times: list[float] = []
+        n = env.num_envs
+        self._ret = torch.zeros(n, device=device)
+        self._ret_acc = torch.zeros(2, device=device)
+        self.total_steps = 0
+        self.total_time = 0.0
+
+    @property
+    def is_main(self) -> bool:
+        return getattr(self, "gpu_global_rank", 0) == 0
+
+    # ------------------------------------------------------------------ loop
+    def learn(self, num_learning_iterations: int, init_at_random_ep_len: bool = False) -> None:
+        env, alg, dev = self.env, self.alg, self.device
+        if init_at_random_ep_len:
+            env.episode_length_buf = torch.randint_like(env.episode_length_buf, high=int(env.max_episode_length))
+        if self.log_dir is not None and self.is_main and self.writer is None:
+            from torch.utils.tensorboard import SummaryWriter
+
+            os.makedirs(self.log_dir, exist_ok=True)
+            self.writer = SummaryWriter(log_dir=self.log_dir, flush_secs=10)
+        obs = env.get_observations().to(dev)
+        alg.train_mode()
+        if self.is_distributed:
+            alg.broadcast_parameters()
+        start = self.current_learning_iteration
+        end = start + num_learning_iterations
+        steps_per_it = self.cfg["num_steps_per_env"] * env.num_envs * self.gpu_world_size
+        for it in range(start, end):
+            _sync(dev)
+            t0 = time.perf_counter()
+            with torch.inference_mode():
+                for _ in range(self.cfg["num_steps_per_env"]):
+                    actions = alg.act(obs)
+                    obs, rewards, dones, extras = env.step(actions.to(env.device))
+                    obs, rewards, dones = obs.to(dev), rewards.to(dev), dones.to(dev)
+                    alg.process_env_step(obs, rewards, dones, extras)
+                    d = dones.float()
+                    ret = self._ret + rewards
+                    self._ret_acc = self._ret_acc + torch.stack([(ret * d).sum(), d.sum()])
+                    self._ret = ret * (1.0 - d)
+                _sync(dev)
+                t1 = time.perf_counter()
+                alg.compute_returns(obs)
+            loss_dict = alg.update()
+            _sync(dev)
+            t2 = time.perf_counter()
+            if self.cfg.get("check_for_nan", True):
+                bad = [k for k, v in obs.items() if not torch.isfinite(v).all()]
+                if bad:
+                    raise RuntimeError(f"non-finite observations in groups {bad} at iteration {it}")
+            self.current_learning_iteration = it + 1
+            self.last_collect_time, self.last_learn_time = t1 - t0, t2 - t1
+            self.total_steps += steps_per_it
+            self.total_time += t2 - t0
+            self._iter_times.append(t2 - t0)
+            self._log(it, end, steps_per_it, loss_dict)
+            if self.log_dir is not None and self.is_main:
+                if (it + 1) % self.cfg["save_interval"] == 0 or it + 1 == end:
+                    self.save(os.path.join(self.log_dir, f"model_{it + 1}.pt"))
+        if self.writer is not None:
+            self.writer.flush()
+
+    # ------------------------------------------------------------------ logging
+    def _log(self, it: int, end: int, steps_per_it: int, loss_dict: dict) -> None:
+        env = self.env
+        ep = env.pop_episode_stats() if hasattr(env, "pop_episode_stats") else {}
+        s, c = self._ret_acc.tolist()
+        self._ret_acc = torch.zeros(2, device=self.device)
+        if c > 0:
+            ep["return"] = s / c
+        it_time = self.last_collect_time + self.last_learn_time
+        fps = steps_per_it / max(it_time, 1e-9)
+        recent = self._iter_times[-20:]
+        eta = statistics.mean(recent) * (end - it - 1)
+        self.last_episode_stats = ep
+        self.last_loss = loss_dict
+        if self.writer is not None:
+            w = self.writer
+            for k, v in ep.items():
+                if k.startswith("reset_"):
+                    w.add_scalar(f"Sim/{k}", v, it)
+                elif k == "return":
+                    w.add_scalar("Train/mean_reward", v, it)
+                else:
+                    w.add_scalar(f"Episode/{k}", v, it)
+            if "survival_s" in ep:
+                w.add_scalar("Train/mean_episode_length", ep["survival_s"] / env.dt, it)
+                w.add_scalar("Train/mean_reward/time", ep.get("return", 0.0), int(self.total_time))
+            for k, v in loss_dict.items():
+                w.add_scalar(f"Loss/{k}", v, it)
+            w.add_scalar("Loss/learning_rate", self.alg.learning_rate, it)
+            w.add_scalar("Policy/mean_std", float(self.alg.get_policy().output_std.detach().mean()), it)
+            w.add_scalar("Perf/total_fps", fps, it)
+            w.add_scalar("Perf/collection_time", self.last_collect_time, it)
+            w.add_scalar("Perf/learning_time", self.last_learn_time, it)
+            w.add_scalar("Perf/wall_time_s", self.total_time, it)
+            cur = getattr(env, "curriculum", None)
+            if cur is not None:
+                w.add_scalar("Terrain/mean_level", float(cur.mean_level()), it)
+                w.add_histogram("Terrain/level", cur.levels.float().cpu(), it)
+            rep = env.sim.overflow_report() if hasattr(env, "sim") else {}
+            for k, v in rep.items():
+                w.add_scalar(f"Sim/overflow_{k}", v, it)
+        if self.is_main and (it % self.print_every == 0 or it + 1 == end):
+            parts = [f"it {it + 1}/{end}", f"{fps / 1000:.1f}k steps/s",
+                     f"reward {ep['return']:.2f}" if "return" in ep else "reward -",
+                     f"ep len {ep['survival_s'] / env.dt:.0f}" if "survival_s" in ep else "ep len -"]
+            if "survival_s" in ep:
+                parts.append(f"survival {ep['survival_s']:.1f}s")
+            if "landing_success" in ep:
+                parts.append(f"landing {100 * ep['landing_success']:.0f}%")
+            if "terrain_level" in ep:
+                parts.append(f"level {ep['terrain_level']:.2f}")
+            if "est_total" in loss_dict:
+                parts.append(f"est {loss_dict['est_total']:.3f}")
+            parts.append(f"ETA {datetime.timedelta(seconds=int(eta))}")
+            print(" | ".join(parts), flush=True)
+
+    # ------------------------------------------------------------------ checkpoints
+    def save(self, path: str, infos: dict | None = None) -> None:
+        d = self.alg.save()
+        d.update({
+            "iter": self.current_learning_iteration,  # completed iterations
+            "infos": infos,
+            "config": self.config,
+            "runner_cfg": _cpu_safe(self.cfg),
+            "env_cfg": to_dict(self.env.cfg) if hasattr(self.env.cfg, "__dataclass_fields__") else None,
+            "dhim_checkpoint_version": CHECKPOINT_VERSION,
+            "total_steps": self.total_steps,
+            "total_time_s": self.total_time,
+        })
+        tmp = path + ".tmp"
+        torch.save(d, tmp)
+        os.replace(tmp, path)  # never leave a half-written checkpoint behind
+
+    def load(self, path: str, load_cfg: dict | None = None, strict: bool = True, map_location: str | None = None) -> dict:
+        ck = load_checkpoint(path, map_location=map_location or self.device)
+        self.alg.load(ck, load_cfg, strict)
+        self.current_learning_iteration = int(ck["iter"])
+        self.total_steps = int(ck.get("total_steps", 0))
+        self.total_time = float(ck.get("total_time_s", 0.0))
+        return ck
+
+
+def _cpu_safe(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _cpu_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_cpu_safe(v) for v in x]
+    return x
+
+
+def load_checkpoint(path: str, map_location: str | None = "cpu") -> dict:
+    """Load a dhim checkpoint; a clear error when it is missing or not one of ours."""
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"checkpoint not found: {p}")
+    try:
+        ck = torch.load(str(p), map_location=map_location, weights_only=False)
+    except Exception as e:  # a truncated or foreign file
+        raise ValueError(f"{p} is not a readable torch checkpoint: {e}") from e
+    need = ("actor_state_dict", "iter", "config", "dhim_checkpoint_version")
+    missing = [k for k in need if not isinstance(ck, dict) or k not in ck]
+    if missing:
+        raise ValueError(f"{p} is not a dhim checkpoint (missing {', '.join(missing)})")
+    if ck["dhim_checkpoint_version"] > CHECKPOINT_VERSION:
+        raise ValueError(f"{p} was written by a newer dhim (checkpoint version {ck['dhim_checkpoint_version']})")
+    return ck
+
+
+def find_checkpoint(path: str) -> str:
+    """A run dir -> its latest model_<k>.pt; a file -> itself."""
+    p = Path(path)
+    if p.is_dir():
+        found = glob.glob(str(p / "model_*.pt"))
+        if not found:
+            raise FileNotFoundError(f"no model_*.pt checkpoint in run dir {p}")
+        return max(found, key=lambda f: int(re.search(r"model_(\d+)\.pt$", f).group(1)))
+    if not p.is_file():
+        raise FileNotFoundError(f"resume: {p} is neither a run dir nor a checkpoint file")
+    return str(p)
+
+
+def make_runner(cfg: DictConfig, env, log_dir: str | None, device: str | None = None) -> DhimRunner:
+    runner_cfg = build_runner_cfg(cfg)
+    return DhimRunner(env, runner_cfg, log_dir=log_dir, device=device or env.device,
+                      config=OmegaConf.to_container(cfg, resolve=True))
+
+
+def config_for_resume(cfg: DictConfig, ckpt_path: str) -> DictConfig:
+    """The checkpoint's config, with only RESUME_MUTABLE keys taken from ``cfg``; any other
+    difference is an error that names the key."""
+    ck = load_checkpoint(ckpt_path)
+    saved = OmegaConf.create(ck["config"])
+    now = OmegaConf.to_container(cfg, resolve=True)
+    then = OmegaConf.to_container(saved, resolve=True)
+    diff = _diff(now, then, "", RESUME_MUTABLE)
+    if diff:
+        raise ConfigError(
+            f"resume continues {ckpt_path} with its own config; these keys differ: {', '.join(diff[:5])}"
+            f"{' ...' if len(diff) > 5 else ''} (only {', '.join(RESUME_MUTABLE)} may change)")
+    for k in RESUME_MUTABLE:
+        if k in cfg:
+            saved[k] = cfg[k]
+    return saved
+
+
+def _diff(a: Any, b: Any, path: str, skip: tuple[str, ...]) -> list[str]:
+    if isinstance(a, dict) and isinstance(b, dict):
+        out = []
+        for k in sorted(set(a) | set(b)):
+            if not path and k in skip:
+                continue
+            out += _diff(a.get(k, "<absent>"), b.get(k, "<absent>"), f"{path}.{k}" if path else k, skip)
+        return out
+    return [] if a == b else [path]
+
+
+def train(cfg: DictConfig, run_dir: str) -> DhimRunner:
+    """The main job: build env and runner, resume if asked, learn, checkpoint."""
+    from dhim.envs.lunar_pronk import LunarPronkEnv
+
+    ckpt = None
+    if cfg.get("resume"):
+        ckpt = find_checkpoint(str(cfg.resume))
+        cfg = config_for_resume(cfg, ckpt)
+        if Path(str(cfg.resume)).is_dir():
+            run_dir = str(cfg.resume)  # keep writing into the run being continued
+    rank = int(os.getenv("RANK", "0"))
+    world = int(os.getenv("WORLD_SIZE", "1"))
+    if world > 1:
+        local = int(os.getenv("LOCAL_RANK", "0"))
+        cfg.device = f"cuda:{local}"
+        torch.cuda.set_device(local)
+    device, num_envs = resolve_device_and_envs(cfg)
+    env_cfg = build_env_cfg(cfg, num_envs=num_envs)
+    if world > 1:  # different seeds per rank, one simulator per rank on its own GPU
+        import dataclasses
+
+        env_cfg = dataclasses.replace(env_cfg, seed=env_cfg.seed + 1000 * rank)
+    torch.manual_seed(env_cfg.seed)
+    log_dir = str(cfg.log_dir) if cfg.get("log_dir") else run_dir
+    if rank == 0:
+        os.makedirs(log_dir, exist_ok=True)
+        (Path(log_dir) / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    print(f"[dhim] device {device}, {num_envs} envs, terrain {env_cfg.terrain.kind}, "
+          f"estimator {cfg.estimator.variant}, reward {'phase' if env_cfg.reward.gated else 'no_phase'}, "
+          f"sim2real {env_cfg.sim2real.name}; run dir {log_dir}", flush=True)
+    env = LunarPronkEnv(env_cfg, device=device, episode_extras="accumulate")
+    runner = make_runner(cfg, env, log_dir=log_dir if rank == 0 else None, device=device)
+    if ckpt is not None:
+        runner.load(ckpt)
+        print(f"[dhim] resumed {ckpt}: {runner.current_learning_iteration} iterations done", flush=True)
+    todo = int(cfg.max_iterations) - runner.current_learning_iteration
+    if todo > 0:
+        runner.learn(todo, init_at_random_ep_len=ckpt is None)
+    else:
+        print(f"[dhim] nothing to do: {runner.current_learning_iteration} >= max_iterations={cfg.max_iterations}")
+    return runner
