@@ -1,0 +1,8 @@
+# Evaluation scene (c): undulating hilly terrain with moderate inclination: pyramids and
+# pits of 10 deg (d = 0.5), smooth (1 column), rough (1) and with the fBm texture (2).
+kind: random
+num_rows: 4
+num_cols: 4
+difficulty_min: 0.5
+difficulty_max: 0.5
+proportions: [0.0, 0.0, 0.0, 0.25, 0.25, 0.5, 0.0, 0.0, 0.0]

@@ -1,0 +1,9 @@
+# Evaluation scene (b): irregular uneven ground with multi-scale surface perturbations:
+# fBm texture (2 columns, amplitude 9 cm), fine uniform roughness (1 column, +-4.5 cm) and
+# scattered blocks and holes up to 15.5 cm (1 column), at d = 0.7.
+kind: random
+num_rows: 4
+num_cols: 4
+difficulty_min: 0.7
+difficulty_max: 0.7
+proportions: [0.0, 0.25, 0.5, 0.0, 0.0, 0.0, 0.25, 0.0, 0.0]

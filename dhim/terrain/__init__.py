@@ -1,0 +1,38 @@
+"""Procedural lunar terrain: numpy heights (noise, nine sub-terrains, grid) + torch curriculum.
+
+Knows heights, not MuJoCo: dhim/sim turns ``TerrainMap.heights_m`` into a heightfield.
+``TerrainCurriculum`` (torch) is imported lazily so that the numpy side imports without torch.
+"""
+
+from dhim.terrain.config import TERRAIN_KINDS, TERRAIN_TYPES, CurriculumCfg, TerrainCfg, TerrainMap
+from dhim.terrain.grid import column_types, generate_terrain, height_at, row_difficulties
+from dhim.terrain.noise import fbm_2d, fbm_octaves, perlin_2d, perlin_field
+from dhim.terrain.subterrains import SUBTERRAINS, crater_profile, make_patch
+
+__all__ = [
+    "TERRAIN_KINDS",
+    "TERRAIN_TYPES",
+    "SUBTERRAINS",
+    "CurriculumCfg",
+    "TerrainCfg",
+    "TerrainCurriculum",
+    "TerrainMap",
+    "column_types",
+    "crater_profile",
+    "fbm_2d",
+    "fbm_octaves",
+    "generate_terrain",
+    "height_at",
+    "make_patch",
+    "perlin_2d",
+    "perlin_field",
+    "row_difficulties",
+]
+
+
+def __getattr__(name: str):
+    if name == "TerrainCurriculum":
+        from dhim.terrain.curriculum import TerrainCurriculum
+
+        return TerrainCurriculum
+    raise AttributeError(f"module 'dhim.terrain' has no attribute {name!r}")
