@@ -178,3 +178,26 @@ def test_model_options_and_collision_filter():
         from_dict(SimCfg, {"terrain_collision_classes": ["foot", "tail"]})
     with pytest.raises(ConfigError, match="sim.kpp"):
         from_dict(SimCfg, {"kpp": 3}, "sim")
+
+
+def test_generated_terrain_reads_back_through_the_simulator():
+    """The terrain generator's array is what the simulator's heightfield holds."""
+    import dataclasses
+
+    from dhim.terrain import TERRAIN_TYPES, TerrainCfg, generate_terrain
+
+    cfg = dataclasses.replace(TerrainCfg(), num_rows=2, num_cols=len(TERRAIN_TYPES), border_m=2.0)
+    tm = generate_terrain(cfg, seed=3)
+    hf = HeightField(tm.heights_m, tm.cell_size_m)
+    sim = Simulator(SimCfg(), nworld=1, terrain=hf, device="cpu")
+    rng = np.random.default_rng(0)
+    nx, ny = tm.heights_m.shape
+    i, j = rng.integers(0, nx, 200), rng.integers(0, ny, 200)
+    xy = torch.tensor(np.stack([i, j], -1) * tm.cell_size_m, dtype=torch.float32)
+    want = torch.tensor(tm.heights_m[i, j])
+    err_q = (sim.heights.height_at(xy) - want).abs().max()
+    err_r = (sim.ray_heights(xy)[0] - want).abs().max()
+    assert err_q < 1e-5 and err_r < 5e-5, (err_q, err_r)  # float32 coordinates
+    # spawn points sit on the surface
+    o = torch.tensor(tm.patch_origins.reshape(-1, 3))
+    assert torch.allclose(sim.ray_heights(o[:, :2])[0], o[:, 2], atol=2e-4)

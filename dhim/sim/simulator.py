@@ -64,7 +64,8 @@ class Simulator:
         self.nworld = int(nworld)
         self.device = resolve_device(device)
         self.terrain = terrain
-        wp.config.quiet = True  # no per-module load lines
+        wp.config.quiet = True
+        wp.config.log_level = max(wp.config.log_level, wp.LOG_WARNING)  # no per-module load lines
         wp.init()
         self.wp_device = wp.get_device(self.device)
         self.mjm = build_model(cfg, terrain)
