@@ -206,23 +206,18 @@ class LunarPronkEnv(VecEnv):
 
     # ------------------------------------------------------------------ jumps
     def _update_jumps(self):
-        rc = self.cfg.reward
-        near = self.com_height <= rc.h_thr_m
-        flying = ~near
-        start = flying & ~self.in_flight
-        self.apex_h = torch.where(start, self.com_height, torch.where(flying, torch.maximum(self.apex_h, self.com_height), self.apex_h))
-        jump_ended = near & self.in_flight
-        self.in_flight = flying
-        self.jump_count += jump_ended.float()
-        self.apex_err_sum += torch.where(jump_ended, (self.apex_h - self.h_cmd).abs(), torch.zeros_like(self.apex_h))
+        self.in_flight, self.apex_h, jump_ended = R.jump_tracker_step(
+            self.in_flight, self.apex_h, self.com_height, self.cfg.reward.h_thr_m)
+        self.jump_count = self.jump_count + jump_ended.float()
+        self.apex_err_sum = self.apex_err_sum + torch.where(jump_ended, (self.apex_h - self.h_cmd).abs(), torch.zeros_like(self.apex_h))
 
         any_contact = self.foot_contact.any(-1)
         touchdown = any_contact & (self.air_steps >= self.cfg.landing.min_air_steps)
         self.air_steps = torch.where(any_contact, torch.zeros_like(self.air_steps), self.air_steps + 1)
         tol = self.cfg.landing.roll_pitch_tol_rad
         landing_ok = touchdown & (self.roll.abs() <= tol) & (self.pitch.abs() <= tol)
-        self.landings += touchdown.float()
-        self.landing_successes += landing_ok.float()
+        self.landings = self.landings + touchdown.float()
+        self.landing_successes = self.landing_successes + landing_ok.float()
         self.touchdown_roll = torch.where(touchdown, self.roll, self.touchdown_roll)
         self.touchdown_pitch = torch.where(touchdown, self.pitch, self.touchdown_pitch)
         self.last_jump_ended, self.last_touchdown, self.last_landing_ok = jump_ended, touchdown, landing_ok
@@ -258,7 +253,7 @@ class LunarPronkEnv(VecEnv):
         total = torch.zeros(self.num_envs, device=self.device)
         for k, v in terms.items():
             v = torch.nan_to_num(v, 0.0, 0.0, 0.0)
-            self.episode_sums[k] += v
+            self.episode_sums[k] = self.episode_sums[k] + v
             total = total + v
         self.reward_terms = terms
         return total

@@ -72,3 +72,15 @@ def roll_pitch_from_quat(q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     pitch = torch.asin((2.0 * (w * y - z * x)).clamp(-1.0, 1.0))
     return roll, pitch
 
+
+
+def jump_tracker_step(in_flight: torch.Tensor, apex_h: torch.Tensor, h: torch.Tensor, h_thr: float):
+    """One step of jump bookkeeping from the CoM height alone, as the reward's gates see it:
+    a jump starts when h rises above h_thr and ends when it comes back to h <= h_thr.
+    Returns (in_flight, apex_h, jump_ended): apex_h is the max h of the current (or just
+    ended) flight; jump_ended is True only at the step the robot is near the ground again."""
+    flying = h > h_thr
+    start = flying & ~in_flight
+    apex = torch.where(start, h, torch.where(flying, torch.maximum(apex_h, h), apex_h))
+    jump_ended = ~flying & in_flight
+    return flying, apex, jump_ended

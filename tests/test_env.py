@@ -1,0 +1,212 @@
+"""lunar_pronk: the reward against hand-computed values, histories, terminations, DR and
+disturbances, and the rsl-rl VecEnv contract (CPU, real physics)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import pytest
+import torch
+
+from dhim.config import build_env_cfg, compose
+from dhim.envs import rewards as R
+from dhim.envs.lunar_pronk import OBS_DIM, LunarPronkEnv
+
+
+def make_env(*overrides: str, num_envs: int = 2, **replace) -> LunarPronkEnv:
+    cfg = compose(["terrain=plane", "device=cpu", *overrides])
+    ecfg = build_env_cfg(cfg, num_envs=num_envs)
+    if replace:
+        ecfg = dataclasses.replace(ecfg, **replace)
+    return LunarPronkEnv(ecfg, device="cpu")
+
+
+# ---------------------------------------------------------------- reward terms, by hand
+def test_reward_terms_match_hand_computed_values():
+    t = torch.tensor
+    # v_thr = 0.5 sqrt(2 * 1.62 * (0.58 - 0.28)) = 0.5 * sqrt(0.972) = 0.492950...
+    v_thr = R.takeoff_velocity_threshold(t([0.58]), 0.28, 1.62, 0.5)
+    assert v_thr.item() == pytest.approx(0.5 * math.sqrt(2 * 1.62 * 0.30), rel=1e-6)
+    assert R.takeoff_velocity_threshold(t([0.2]), 0.28, 1.62, 0.5).item() == 0.0  # below stance: no root of < 0
+    assert R.velocity_tracking(t([0.5]), t([0.3]), 4.0).item() == pytest.approx(math.exp(-4 * 0.04))
+    reg = R.regularization(t([[1.0, 2.0]]), t([[0.5, 0.0]]), t([[0.0, 1.0]]), t([[3.0, 0.0]]), 0.1, 0.01, 0.001)
+    assert reg.item() == pytest.approx(0.1 * 5 + 0.01 * (0.25 + 1) + 0.001 * 9)
+    assert R.takeoff_reward(t([1.0]), t([0.5]), 2.0).item() == pytest.approx(math.exp(-2 * 0.25))
+    assert R.flight_reward(t([0.1]), t([-0.2]), 3.0).item() == pytest.approx(-3 * (0.01 + 0.04))
+    assert R.landing_reward(t([-0.8]), t([[0.01, 0.05, 0.02, 0.0]]), 2.0).item() == pytest.approx(-0.64 - 2 * 0.05)
+    roll, pitch = R.roll_pitch_from_quat(t([[math.cos(0.15), math.sin(0.15), 0.0, 0.0]]))
+    assert roll.item() == pytest.approx(0.3, abs=1e-6) and pitch.item() == pytest.approx(0.0, abs=1e-6)
+    roll, pitch = R.roll_pitch_from_quat(t([[math.cos(-0.1), 0.0, math.sin(-0.1), 0.0]]))
+    assert pitch.item() == pytest.approx(-0.2, abs=1e-6) and roll.item() == pytest.approx(0.0, abs=1e-6)
+
+
+def test_gates_partition_takeoff_flight_landing():
+    h_thr, v_thr = 0.36, torch.full((5,), 0.49)
+    h = torch.tensor([0.50, 0.30, 0.30, 0.30, 0.50])
+    v = torch.tensor([0.00, 0.80, -0.80, 0.10, 2.00])
+    g, up, down = R.phase_indicators(h, v, h_thr, v_thr)
+    w_to, w_fl, w_la = R.phase_weights(g, up, down)
+    # above h_thr: only flight (even moving up fast); near ground: takeoff if v > v_thr,
+    # landing if v < -v_thr, none in between
+    assert w_to.tolist() == [0, 1, 0, 0, 0]
+    assert w_fl.tolist() == [1, 0, 0, 0, 1]
+    assert w_la.tolist() == [0, 0, 1, 0, 0]
+    assert torch.all(w_to + w_fl + w_la <= 1)
+    assert R.phase_indicators(torch.tensor([0.36]), torch.tensor([0.0]), 0.36, torch.tensor([0.49]))[0].item() == 1.0
+
+
+def test_peak_bonus_is_paid_once_per_jump_and_only_within_tolerance():
+    h_thr, h_cmd, delta = 0.36, torch.tensor([0.58, 0.58]), 0.04
+    # two worlds fly the same arc scaled to apexes 0.60 (hit) and 0.65 (miss)
+    arc = [0.30, 0.34, 0.40, 0.50, 0.57, 0.60, 0.58, 0.50, 0.40, 0.33, 0.30, 0.30]
+    paid = torch.zeros(2)
+    n_ended = torch.zeros(2)
+    in_flight, apex = torch.zeros(2, dtype=torch.bool), torch.zeros(2)
+    for x in arc:
+        h = torch.tensor([x, 0.30 + (x - 0.30) * (0.35 / 0.30)])
+        in_flight, apex, ended = R.jump_tracker_step(in_flight, apex, h, h_thr)
+        paid += R.peak_bonus(apex, h_cmd, delta, ended)
+        n_ended += ended.float()
+    assert n_ended.tolist() == [1, 1]
+    assert apex[0].item() == pytest.approx(0.60) and apex[1].item() == pytest.approx(0.65)
+    assert paid.tolist() == [1.0, 0.0]
+
+
+# ---------------------------------------------------------------- the env
+@pytest.fixture(scope="module")
+def env():
+    return make_env("sim2real=none", num_envs=2)
+
+
+def test_observation_groups_and_shapes(env):
+    obs = env.get_observations()
+    assert obs["policy"].shape == (2, OBS_DIM)
+    assert obs["short_hist"].shape == (2, 6 * OBS_DIM)
+    assert obs["long_hist"].shape == (2, 15 * OBS_DIM)
+    assert obs["est_target"].shape == (2, 4)
+    assert obs["critic"].shape[1] > OBS_DIM
+    # the critic's first 45 entries are o_t without noise
+    clean = env._proprio()
+    assert torch.allclose(obs["critic"][:, :OBS_DIM], clean)
+    assert not torch.allclose(obs["policy"], clean)  # noise is on
+
+
+def test_histories_hold_the_right_frames_and_only_the_current_episode(env):
+    env.reset()
+    frames = [env.get_observations()["policy"].clone()]
+    for _ in range(50):
+        obs, *_ = env.step(torch.zeros(2, 12))
+        frames.append(obs["policy"].clone())
+    obs = env.get_observations()
+    t = len(frames) - 1
+    short = obs["short_hist"].view(2, 6, OBS_DIM)
+    long = obs["long_hist"].view(2, 15, OBS_DIM)
+    assert torch.equal(short[:, -1], frames[t])
+    for k in range(6):
+        assert torch.equal(short[:, 5 - k], frames[t - k])
+    for k in range(15):
+        assert torch.equal(long[:, 14 - k], frames[t - 3 * k])
+    # reset world 0 only: its windows hold its first frame 6 / 15 times, world 1 is untouched
+    mask = torch.tensor([True, False])
+    env._reset(mask)
+    env._compute_obs(reset_mask=mask)
+    obs = env.get_observations()
+    first = obs["policy"][0]
+    assert torch.equal(obs["short_hist"][0].view(6, OBS_DIM), first.expand(6, -1))
+    assert torch.equal(obs["long_hist"][0].view(15, OBS_DIM), first.expand(15, -1))
+    assert torch.equal(obs["short_hist"][1].view(6, OBS_DIM)[:-1], short[1, 1:])
+
+
+def test_standing_still_times_out_at_20s_as_a_time_out(env):
+    env.reset()
+    n_steps = env.max_episode_length
+    assert n_steps == int(round(20.0 / env.dt))
+    for k in range(n_steps):
+        obs, rew, dones, extras = env.step(torch.zeros(2, 12))
+        if k < n_steps - 1:
+            assert not dones.any(), f"fell at step {k}"
+    assert dones.all() and extras["time_outs"].all()
+    ep = extras["episode"]
+    assert torch.allclose(ep["survival_s"], torch.full((2,), 20.0))
+    assert torch.all(ep["time_out"] == 1.0)
+    assert torch.isfinite(rew).all()
+    assert env.episode_length_buf.eq(0).all()  # reset happened
+
+
+def test_tilt_and_trunk_contact_terminate_without_time_out():
+    env = make_env("sim2real=none", num_envs=2)
+    q = env.sim.qpos.clone()
+    q[1, 3:7] = torch.tensor([0.0, 1.0, 0.0, 0.0])  # upside down, trunk on the ground
+    q[1, 2] = 0.1
+    env.sim.reset_worlds(torch.tensor([False, True]), q, torch.zeros_like(env.sim.qvel))
+    _, _, dones, extras = env.step(torch.zeros(2, 12))
+    assert dones.tolist() == [False, True]
+    assert not extras["time_outs"].any()
+    assert extras["episode"]["survival_s"].numel() == 1
+
+
+def test_gravity_is_randomized_per_world_and_redrawn_at_reset():
+    env = make_env("sim2real=dr", num_envs=8)
+    lo, hi = env.cfg.sim2real.gravity.range_mps2
+    g0 = env.gravity_mps2.clone()
+    assert torch.all((g0 >= lo) & (g0 <= hi)) and g0.unique().numel() == 8
+    assert torch.allclose(env.sim.gravity[:, 2], -g0)
+    mask = torch.zeros(8, dtype=torch.bool)
+    mask[[1, 5]] = True
+    env._reset(mask)
+    g1 = env.gravity_mps2
+    assert torch.equal(g1[~mask], g0[~mask]) and not torch.any(g1[mask] == g0[mask])
+    assert torch.allclose(env.sim.gravity[:, 2], -g1)
+    # without DR every world has the nominal lunar gravity
+    env2 = make_env("sim2real=none", num_envs=2)
+    assert torch.allclose(env2.gravity_mps2, torch.full((2,), 1.62))
+
+
+def test_disturbance_fires_exactly_when_a_world_enters_takeoff():
+    env = make_env("sim2real=pd", "sim2real.disturbance.probability=1.0", num_envs=2)
+    for _ in range(40):  # settle
+        env.step(torch.zeros(2, 12))
+    assert not (env.disturb_steps > 0).any()
+    # world 0: near the ground, moving up faster than v_thr -> takeoff phase from the next step
+    q, v = env.sim.qpos.clone(), env.sim.qvel.clone()
+    v[0, 2] = 1.5
+    env.sim.set_state(q, v)
+    env.step(torch.zeros(2, 12))
+    v_thr, g, up, down = env.phase()
+    assert env.entered_phase.tolist() == [True, False]
+    assert env.disturb_steps[0] >= 1 and env.disturb_steps[1] == 0
+    f = env.disturb_force[0, 2].item()
+    lo, hi = env.cfg.sim2real.disturbance.force_range_n
+    assert -hi <= f <= -lo
+    env.step(torch.zeros(2, 12))  # the pulse acts during this step, on world 0 only
+    assert env.disturb_active.tolist() == [True, False]
+    trunk = env.sim.trunk_body
+    assert env.sim.xfrc_applied[1, trunk].abs().sum() == 0
+
+
+def test_commands_come_from_the_configured_choices():
+    env = make_env("sim2real=none", "task.commands.vx_choices_mps=[0.0,0.3,0.5,0.7]", num_envs=16)
+    choices = torch.tensor([0.0, 0.3, 0.5, 0.7])
+    assert torch.all((env.vx_cmd.unsqueeze(-1) - choices).abs().amin(-1) < 1e-6)
+    lo, hi = env.cfg.commands.h_cmd_range_m
+    assert torch.all((env.h_cmd >= lo) & (env.h_cmd <= hi))
+    assert torch.allclose(env.get_observations()["critic"][:, 0], env.vx_cmd * 2.0)
+
+
+def test_stock_rsl_rl_runner_runs_one_iteration_on_the_env():
+    from rsl_rl.runners import OnPolicyRunner
+
+    env = make_env("sim2real=dr_pd", num_envs=4)
+    train_cfg = {
+        "num_steps_per_env": 8, "save_interval": 10, "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+        "algorithm": {"class_name": "PPO", "num_learning_epochs": 1, "num_mini_batches": 2},
+        "actor": {"class_name": "MLPModel", "hidden_dims": [32, 32], "activation": "elu",
+                  "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": 1.0}},
+        "critic": {"class_name": "MLPModel", "hidden_dims": [32, 32], "activation": "elu"},
+    }
+    runner = OnPolicyRunner(env, train_cfg, log_dir=None, device="cpu")
+    before = [p.clone() for p in runner.alg.actor.parameters()]
+    runner.learn(1)
+    after = list(runner.alg.actor.parameters())
+    assert any(not torch.equal(a, b) for a, b in zip(after, before))
