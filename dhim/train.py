@@ -240,43 +240,44 @@ def make_runner(cfg: DictConfig, env, log_dir: str | None, device: str | None = 
                       config=OmegaConf.to_container(cfg, resolve=True))
 
 
-def config_for_resume(cfg: DictConfig, ckpt_path: str) -> DictConfig:
-    """The checkpoint's config, with only RESUME_MUTABLE keys taken from ``cfg``; any other
-    difference is an error that names the key."""
+def config_for_resume(cfg: DictConfig, ckpt_path: str, overrides: list[str] | None = None) -> DictConfig:
+    """The checkpoint's config. Of the command-line ``overrides``, keys in RESUME_MUTABLE are
+    applied; any other override must agree with the checkpoint, else an error names it."""
     ck = load_checkpoint(ckpt_path)
     saved = OmegaConf.create(ck["config"])
-    now = OmegaConf.to_container(cfg, resolve=True)
-    then = OmegaConf.to_container(saved, resolve=True)
-    diff = _diff(now, then, "", RESUME_MUTABLE)
-    if diff:
+    conflicts = []
+    for ov in overrides or []:
+        key = ov.lstrip("+~").split("=", 1)[0]
+        if key.split(".")[0] in RESUME_MUTABLE or key.startswith("hydra"):
+            continue
+        now, then = OmegaConf.select(cfg, key, default=None), OmegaConf.select(saved, key, default=None)
+        if isinstance(now, DictConfig):
+            now = OmegaConf.to_container(now, resolve=True)
+        if isinstance(then, DictConfig):
+            then = OmegaConf.to_container(then, resolve=True)
+        if now != then:
+            conflicts.append(key)
+    if conflicts:
         raise ConfigError(
-            f"resume continues {ckpt_path} with its own config; these keys differ: {', '.join(diff[:5])}"
-            f"{' ...' if len(diff) > 5 else ''} (only {', '.join(RESUME_MUTABLE)} may change)")
-    for k in RESUME_MUTABLE:
-        if k in cfg:
-            saved[k] = cfg[k]
+            f"resume continues {ckpt_path} with its own config; these overrides differ from it: "
+            f"{', '.join(conflicts)} (only {', '.join(RESUME_MUTABLE)} may change)")
+    for ov in overrides or []:
+        key = ov.lstrip("+~").split("=", 1)[0]
+        if key in RESUME_MUTABLE:
+            saved[key] = cfg[key]
+    saved.resume = cfg.resume
     return saved
 
 
-def _diff(a: Any, b: Any, path: str, skip: tuple[str, ...]) -> list[str]:
-    if isinstance(a, dict) and isinstance(b, dict):
-        out = []
-        for k in sorted(set(a) | set(b)):
-            if not path and k in skip:
-                continue
-            out += _diff(a.get(k, "<absent>"), b.get(k, "<absent>"), f"{path}.{k}" if path else k, skip)
-        return out
-    return [] if a == b else [path]
-
-
-def train(cfg: DictConfig, run_dir: str) -> DhimRunner:
-    """The main job: build env and runner, resume if asked, learn, checkpoint."""
+def train(cfg: DictConfig, run_dir: str, overrides: list[str] | None = None) -> DhimRunner:
+    """The main job: build env and runner, resume if asked, learn, checkpoint. ``overrides``
+    are the command-line ones (a resumed run checks them against its checkpoint)."""
     from dhim.envs.lunar_pronk import LunarPronkEnv
 
     ckpt = None
     if cfg.get("resume"):
         ckpt = find_checkpoint(str(cfg.resume))
-        cfg = config_for_resume(cfg, ckpt)
+        cfg = config_for_resume(cfg, ckpt, overrides)
         if Path(str(cfg.resume)).is_dir():
             run_dir = str(cfg.resume)  # keep writing into the run being continued
     rank = int(os.getenv("RANK", "0"))

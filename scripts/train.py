@@ -23,7 +23,8 @@ from dhim.config import CONFIG_DIR  # noqa: E402
 def main(cfg: DictConfig) -> None:
     from dhim.train import train
 
-    train(cfg, HydraConfig.get().runtime.output_dir)
+    hc = HydraConfig.get()
+    train(cfg, hc.runtime.output_dir, list(hc.overrides.task))
 
 
 if __name__ == "__main__":

@@ -174,9 +174,9 @@ class SpawnCfg:
 
 @dataclass
 class LandingCfg:
-    """Touchdown bookkeeping: a touchdown is the first foot contact after at least
-    ``min_air_steps`` policy steps with no foot on the ground; it is a success when roll and
-    pitch are both within ``roll_pitch_tol_rad``."""
+    """Touchdown bookkeeping: a touchdown (a landing) is the first foot contact after a jump
+    flight (CoM above h_thr) and at least ``min_air_steps`` policy steps with no foot on the
+    ground; it is a success when roll and pitch are both within ``roll_pitch_tol_rad``."""
 
     min_air_steps: int = 5
     roll_pitch_tol_rad: float = 0.25

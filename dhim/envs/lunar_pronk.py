@@ -92,6 +92,7 @@ class LunarPronkEnv(VecEnv):
         self.prev_w_land = z(n)
         # jump bookkeeping
         self.in_flight = z(n, dtype=torch.bool)
+        self.jumped = z(n, dtype=torch.bool)
         self.apex_h = z(n)
         self.jump_count = z(n)
         self.apex_err_sum = z(n)
@@ -111,6 +112,11 @@ class LunarPronkEnv(VecEnv):
         self.bad_world_counts = {"nonfinite": z((), dtype=torch.long), "overflow": z((), dtype=torch.long)}
 
         self.extras: dict = {}
+        #: evaluation: per-env commands that replace the sampled ones at every reset (or None)
+        self.fixed_vx_cmd: torch.Tensor | None = None
+        self.fixed_h_cmd: torch.Tensor | None = None
+        #: per-env statistics of the episodes that ended at the last step (full (N,) tensors)
+        self.last_episode: dict[str, torch.Tensor] = {}
         self._update_state()
         self.reset()
 
@@ -212,7 +218,9 @@ class LunarPronkEnv(VecEnv):
         self.apex_err_sum = self.apex_err_sum + torch.where(jump_ended, (self.apex_h - self.h_cmd).abs(), torch.zeros_like(self.apex_h))
 
         any_contact = self.foot_contact.any(-1)
-        touchdown = any_contact & (self.air_steps >= self.cfg.landing.min_air_steps)
+        self.jumped = self.jumped | self.in_flight  # a landing ends a jump flight (h above h_thr)
+        touchdown = any_contact & (self.air_steps >= self.cfg.landing.min_air_steps) & self.jumped
+        self.jumped = self.jumped & ~touchdown
         self.air_steps = torch.where(any_contact, torch.zeros_like(self.air_steps), self.air_steps + 1)
         tol = self.cfg.landing.roll_pitch_tol_rad
         landing_ok = touchdown & (self.roll.abs() <= tol) & (self.pitch.abs() <= tol)
@@ -307,6 +315,8 @@ class LunarPronkEnv(VecEnv):
             "landing_success": landing_rate, "peak_height_error_m": apex_err,
         })
         valid = {"landing_success": self.landings > 0, "peak_height_error_m": self.jump_count > 0}
+        self.last_episode = dict(stats, done=dones, landings=self.landings, landing_successes=self.landing_successes,
+                                 apex_err_sum=self.apex_err_sum)
         if self.curriculum is not None:
             stats["terrain_level"] = self.curriculum.levels.float()
             ls = torch.where(self.landings > 0, landing_rate, torch.full_like(landing_rate, float("nan")))
@@ -347,8 +357,13 @@ class LunarPronkEnv(VecEnv):
             vx = choices[idx]
         else:
             vx = self._rand(*cc.vx_range_mps, n)
+        h = self._rand(*cc.h_cmd_range_m, n)
+        if self.fixed_vx_cmd is not None:
+            vx = self.fixed_vx_cmd
+        if self.fixed_h_cmd is not None:
+            h = self.fixed_h_cmd
         self.vx_cmd = torch.where(mask, vx, self.vx_cmd)
-        self.h_cmd = torch.where(mask, self._rand(*cc.h_cmd_range_m, n), self.h_cmd)
+        self.h_cmd = torch.where(mask, h, self.h_cmd)
         # gravity
         gc = cfg.sim2real.gravity
         g = self._rand(*gc.range_mps2, n) if gc.enabled else torch.full((n,), cfg.sim.gravity_mps2, device=dev)
@@ -384,6 +399,7 @@ class LunarPronkEnv(VecEnv):
                      "prev_w_takeoff", "prev_w_land", "touchdown_roll", "touchdown_pitch"):
             setattr(self, name, torch.where(mask, zero, getattr(self, name)))
         self.in_flight = self.in_flight & ~mask
+        self.jumped = self.jumped & ~mask
         self.air_steps = torch.where(mask, torch.zeros_like(self.air_steps), self.air_steps)
         for k in self.episode_sums:
             self.episode_sums[k] = torch.where(mask, zero, self.episode_sums[k])

@@ -59,8 +59,11 @@ def _geom_class(g: mujoco.MjsGeom) -> str:
     return g.classname.name if g.classname is not None else ""
 
 
-def build_model(cfg: SimCfg, terrain: HeightField | None = None) -> mujoco.MjModel:
-    """Robot + terrain -> compiled MjModel, with the physics options of ``cfg`` applied."""
+def build_model(cfg: SimCfg, terrain: HeightField | None = None, spec_hook=None) -> mujoco.MjModel:
+    """Robot + terrain -> compiled MjModel, with the physics options of ``cfg`` applied.
+
+    ``spec_hook(spec)``, if given, edits the MjSpec last, before compilation (scenes that add
+    bodies, e.g. the MATRIX testbed in dhim/matrix)."""
     spec = mujoco.MjSpec.from_file(str(resolve_path(cfg.robot_xml)))
     opt = spec.option
     opt.timestep = cfg.timestep_s
@@ -121,4 +124,6 @@ def build_model(cfg: SimCfg, terrain: HeightField | None = None) -> mujoco.MjMod
         )
     # a light so offscreen renders are not black
     wb.add_light(pos=[0, 0, 4], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+    if spec_hook is not None:
+        spec_hook(spec)
     return spec.compile()

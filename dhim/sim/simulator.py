@@ -58,7 +58,8 @@ class Simulator:
     (per world when ``cfg.randomize_friction``).
     """
 
-    def __init__(self, cfg: SimCfg, nworld: int, terrain: HeightField | None = None, device: str | None = None):
+    def __init__(self, cfg: SimCfg, nworld: int, terrain: HeightField | None = None, device: str | None = None,
+                 spec_hook=None):
         cfg.validate("sim")
         self.cfg = cfg
         self.nworld = int(nworld)
@@ -68,7 +69,7 @@ class Simulator:
         wp.config.log_level = max(wp.config.log_level, wp.LOG_WARNING)  # no per-module load lines
         wp.init()
         self.wp_device = wp.get_device(self.device)
-        self.mjm = build_model(cfg, terrain)
+        self.mjm = build_model(cfg, terrain, spec_hook)
         self.decimation = cfg.decimation
         self.dt = cfg.timestep_s * cfg.decimation  #: policy step [s]
         self._ids()

@@ -1,0 +1,97 @@
+"""The paper's evaluation metrics (Table I), accumulated over batched episodes.
+
+- state-estimation MSE of v_z, v_x, v_y (base frame, m/s) and h (CoM height above the
+  terrain, m) against simulator truth, over every step of every evaluated episode;
+- survival time: seconds until a fall (termination other than the time-out), 20 s at most;
+- landing success rate: share of touchdowns (first foot contact after >= 5 airborne policy
+  steps) with |roll| and |pitch| within the landing tolerance (0.25 rad by default);
+- peak-height error: mean over jumps of |max CoM height of the flight - h_cmd| (m).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import torch
+
+ESTIMATES = ("v_x", "v_y", "v_z", "h")  #: order of the estimator outputs and of est_target
+TABLE_COLUMNS = ("v_z MSE", "v_x MSE", "v_y MSE", "h MSE", "Survival (s)", "Landing SR (%)", "Height Err. (m)")
+
+
+@dataclass
+class EpisodeMetrics:
+    """Accumulates per-episode results and per-step estimation errors for a batch of envs
+    that each run exactly one evaluated episode (envs are masked out once done)."""
+
+    num_envs: int
+    device: str | torch.device = "cpu"
+    sq_err: torch.Tensor = field(init=False)
+    steps: torch.Tensor = field(init=False)
+    active: torch.Tensor = field(init=False)
+    result: dict[str, torch.Tensor] = field(init=False)
+
+    KEYS = ("survival_s", "time_out", "jumps", "landings", "landing_successes", "apex_err_sum")
+
+    def __post_init__(self) -> None:
+        n, dev = self.num_envs, self.device
+        self.sq_err = torch.zeros(n, 4, device=dev)
+        self.steps = torch.zeros(n, device=dev)
+        self.active = torch.ones(n, dtype=torch.bool, device=dev)
+        self.result = {k: torch.zeros(n, device=dev) for k in self.KEYS}
+
+    def add_estimates(self, estimates: torch.Tensor | None, truth: torch.Tensor) -> None:
+        if estimates is None:
+            return
+        a = self.active.float().unsqueeze(-1)
+        self.sq_err += a * (estimates - truth).square()
+        self.steps += self.active.float()
+
+    def add_episode_ends(self, dones: torch.Tensor, episode: dict[str, torch.Tensor]) -> None:
+        newly = dones & self.active
+        for k in self.KEYS:
+            self.result[k] = torch.where(newly, episode[k].float(), self.result[k])
+        self.active = self.active & ~dones
+
+    @property
+    def all_done(self) -> bool:
+        return not bool(self.active.any())
+
+    def summary(self, select: torch.Tensor | None = None) -> dict[str, float]:
+        """Table-I quantities over the envs in ``select`` (bool (N,), default all)."""
+        m = torch.ones(self.num_envs, dtype=torch.bool, device=self.sq_err.device) if select is None else select
+        r = {k: v[m] for k, v in self.result.items()}
+        out: dict[str, float] = {}
+        steps = self.steps[m].sum()
+        for i, name in enumerate(ESTIMATES):
+            out[f"{name} MSE"] = float(self.sq_err[m, i].sum() / steps) if steps > 0 else float("nan")
+        out["Survival (s)"] = float(r["survival_s"].mean()) if m.any() else float("nan")
+        landings = r["landings"].sum()
+        out["Landing SR (%)"] = float(100.0 * r["landing_successes"].sum() / landings) if landings > 0 else float("nan")
+        jumps = r["jumps"].sum()
+        out["Height Err. (m)"] = float(r["apex_err_sum"].sum() / jumps) if jumps > 0 else float("nan")
+        out["episodes"] = int(m.sum())
+        out["time-outs (%)"] = float(100.0 * r["time_out"].mean()) if m.any() else float("nan")
+        out["jumps/episode"] = float(r["jumps"].mean()) if m.any() else float("nan")
+        return out
+
+
+def format_table(rows: list[tuple[str, dict[str, float]]], columns=TABLE_COLUMNS, first="Method") -> str:
+    """A Markdown table, one row per (label, summary)."""
+
+    def fmt(c: str, v: float) -> str:
+        if v != v:  # NaN: not measured (e.g. no estimator)
+            return "—"
+        if "MSE" in c:
+            return f"{v:.4f}"
+        if "%" in c:
+            return f"{v:.1f}"
+        if "(m)" in c:
+            return f"{v:.3f}"
+        if isinstance(v, int):
+            return str(v)
+        return f"{v:.2f}"
+
+    head = f"| {first} | " + " | ".join(columns) + " |"
+    sep = "|" + "---|" * (len(columns) + 1)
+    body = [f"| {label} | " + " | ".join(fmt(c, s.get(c, float("nan"))) for c in columns) + " |" for label, s in rows]
+    return "\n".join([head, sep, *body])

@@ -1,0 +1,96 @@
+"""Load a trained policy (and the env it was trained on) from a dhim checkpoint."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from dhim.config import build_env_cfg, check_top_level
+from dhim.envs.config import EnvCfg
+from dhim.terrain.config import TerrainCfg
+from dhim.train import find_checkpoint, load_checkpoint, make_runner
+from dhim.utils.config import from_dict
+
+
+@dataclasses.dataclass
+class LoadedPolicy:
+    path: str
+    config: DictConfig
+    ckpt: dict
+    runner: object
+    env: object
+
+    @property
+    def actor(self):
+        return self.runner.alg.get_policy()
+
+    @property
+    def variant(self) -> str:
+        return str(self.config.estimator.variant)
+
+    @torch.inference_mode()
+    def act(self, obs):
+        """Deterministic actions; ``actor.last_estimates`` then holds this step's estimates."""
+        return self.actor(obs)
+
+    def estimates(self):
+        return getattr(self.actor, "last_estimates", None)
+
+
+def terrain_override(name: str | None) -> dict | None:
+    """A terrain preset name (configs/terrain/<name>.yaml) -> its mapping."""
+    if name is None:
+        return None
+    from dhim.config import CONFIG_DIR
+
+    p = CONFIG_DIR / "terrain" / f"{name}.yaml"
+    if not p.is_file():
+        options = sorted(q.stem for q in (CONFIG_DIR / "terrain").glob("*.yaml"))
+        raise ValueError(f"unknown terrain {name!r} (options: {', '.join(options)})")
+    return OmegaConf.to_container(OmegaConf.load(p), resolve=True)
+
+
+def load_policy(path: str, device: str = "auto", num_envs: int = 1, terrain: str | None = None,
+                env_cfg_edit=None, sim2real: str | None = None) -> LoadedPolicy:
+    """Rebuild env + runner from the checkpoint's own config and load its weights.
+
+    ``terrain`` replaces the terrain with a preset; ``sim2real`` with another sim2real group;
+    ``env_cfg_edit(EnvCfg) -> EnvCfg`` may change anything else (evaluation commands...)."""
+    from dhim.envs.lunar_pronk import LunarPronkEnv
+    from dhim.sim.simulator import resolve_device
+
+    ckpt_path = find_checkpoint(path)
+    ck = load_checkpoint(ckpt_path)
+    cfg = OmegaConf.create(ck["config"])
+    try:
+        check_top_level(cfg)
+    except Exception as e:
+        raise ValueError(f"{ckpt_path}: incompatible checkpoint config: {e}") from e
+    dev = resolve_device(device)
+    cfg.device = dev
+    cfg.num_envs = int(num_envs)
+    env_cfg: EnvCfg = build_env_cfg(cfg, num_envs=int(num_envs))
+    t = terrain_override(terrain)
+    if t is not None:
+        env_cfg = dataclasses.replace(env_cfg, terrain=from_dict(TerrainCfg, t, "terrain"))
+    if sim2real is not None:
+        from dhim.config import CONFIG_DIR
+        from dhim.envs.config import Sim2RealCfg
+
+        p = CONFIG_DIR / "sim2real" / f"{sim2real}.yaml"
+        if not p.is_file():
+            raise ValueError(f"unknown sim2real {sim2real!r}")
+        env_cfg = dataclasses.replace(env_cfg, sim2real=from_dict(Sim2RealCfg, OmegaConf.to_container(OmegaConf.load(p)), "sim2real"))
+    if env_cfg_edit is not None:
+        env_cfg = env_cfg_edit(env_cfg)
+    env = LunarPronkEnv(env_cfg, device=dev, episode_extras="accumulate")
+    runner = make_runner(cfg, env, log_dir=None, device=dev)
+    try:
+        runner.load(ckpt_path, load_cfg={"actor": True, "critic": True, "iteration": True}, map_location=dev)
+    except RuntimeError as e:  # state-dict shape mismatch
+        raise ValueError(f"{ckpt_path}: weights do not fit the model its config builds: {e}") from e
+    runner.alg.eval_mode()
+    return LoadedPolicy(str(Path(ckpt_path)), cfg, ck, runner, env)

@@ -1,0 +1,122 @@
+"""The user's entry points, end to end on the CPU: train (+ resume, multirun), play, evaluate,
+and bad input. Tiny: a few envs, 1-2 iterations."""
+
+from __future__ import annotations
+
+import glob
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ["num_envs=4", "terrain=plane", "device=cpu", "save_interval=1",
+        "algo.num_steps_per_env=8", "estimator.num_mini_batches=2", "algo.algorithm.num_mini_batches=2"]
+
+
+def run(*args: str, cwd: Path | None = None, check: bool = True, timeout: int = 600) -> subprocess.CompletedProcess:
+    env = dict(os.environ, PYTHONUNBUFFERED="1", HYDRA_FULL_ERROR="0")
+    r = subprocess.run([sys.executable, *args], cwd=cwd or ROOT, env=env, capture_output=True, text=True,
+                       timeout=timeout)
+    if check and r.returncode != 0:
+        raise AssertionError(f"{args} failed ({r.returncode}):\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}")
+    return r
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory) -> Path:
+    d = tmp_path_factory.mktemp("run") / "run"
+    r = run("scripts/train.py", "task=lunar_pronk", *TINY, "max_iterations=2", f"hydra.run.dir={d}")
+    assert "it 2/2" in r.stdout
+    return d
+
+
+def test_train_writes_config_events_and_checkpoints(trained):
+    assert (trained / "config.yaml").is_file()
+    assert glob.glob(str(trained / "events.out.tfevents.*"))
+    assert (trained / "model_1.pt").is_file() and (trained / "model_2.pt").is_file()
+    ck = torch.load(trained / "model_2.pt", weights_only=False)
+    assert ck["iter"] == 2 and ck["config"]["num_envs"] == 4
+    for k in ("actor_state_dict", "critic_state_dict", "optimizer_state_dict"):
+        assert k in ck
+    # TensorBoard got reward terms, estimator losses and throughput
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    ea = EventAccumulator(str(trained))
+    ea.Reload()
+    tags = set(ea.Tags()["scalars"])
+    assert {"Perf/total_fps", "Loss/est_total", "Loss/surrogate", "Policy/mean_std"} <= tags
+    assert any(t.startswith("Loss/mse_") for t in tags)
+
+
+def test_resume_continues_from_the_next_iteration_with_the_same_config(trained, tmp_path):
+    import shutil
+
+    d = tmp_path / "resumed"
+    shutil.copytree(trained, d)
+    (d / "model_2.pt").unlink()  # "stopped" after iteration 1
+    r = run("scripts/train.py", f"resume={d}", "max_iterations=3", "device=cpu", f"hydra.run.dir={tmp_path / 'h'}")
+    assert "resumed" in r.stdout and "1 iterations done" in r.stdout
+    assert "it 2/3" in r.stdout and "it 3/3" in r.stdout and "it 1/3" not in r.stdout
+    ck = torch.load(d / "model_3.pt", weights_only=False)
+    assert ck["iter"] == 3 and ck["config"]["estimator"]["variant"] == "dual"
+    # a different config on resume is refused, naming the key
+    r = run("scripts/train.py", f"resume={d}", "estimator=long_only", f"hydra.run.dir={tmp_path / 'h2'}", check=False)
+    assert r.returncode != 0 and "estimator" in (r.stdout + r.stderr)
+
+
+def test_multirun_makes_one_run_dir_per_value(tmp_path):
+    r = run("scripts/train.py", "-m", "estimator=dual,long_only", *TINY, "max_iterations=1",
+            f"hydra.sweep.dir={tmp_path}")
+    dirs = sorted(p.name for p in tmp_path.iterdir() if p.is_dir())
+    assert len(dirs) == 2, (dirs, r.stdout[-2000:])
+    assert any("dual" in x for x in dirs) and any("long_only" in x for x in dirs)
+    for x in dirs:
+        assert (tmp_path / x / "model_1.pt").is_file()
+
+
+def test_play_writes_video_plot_and_metrics(trained, tmp_path):
+    r = run("scripts/play.py", "--checkpoint", str(trained), "--steps", "60", "--num-envs", "2",
+            "--device", "cpu", "--out", str(tmp_path))
+    png = tmp_path / "estimation.png"
+    assert png.is_file() and png.stat().st_size > 10_000
+    assert "[play] metrics:" in r.stdout
+    mp4 = tmp_path / "play.mp4"
+    if "video skipped: no offscreen OpenGL" in r.stdout:
+        pytest.skip("no offscreen GL on this machine: video not checked (PNG and metrics were)")
+    assert mp4.is_file() and mp4.stat().st_size > 1000
+
+
+def test_evaluate_prints_table_one_for_two_checkpoints(trained, tmp_path):
+    r = run("scripts/evaluate.py", "--checkpoint", str(trained / "model_1.pt"), str(trained / "model_2.pt"),
+            "--labels", "first", "second", "--episodes", "1", "--speeds", "0.3", "0.7",
+            "--episode-length-s", "1.0", "--device", "cpu", "--out", str(tmp_path))
+    head = next(line for line in r.stdout.splitlines() if line.startswith("| Method"))
+    for col in ("v_z MSE", "v_x MSE", "v_y MSE", "h MSE", "Survival (s)", "Landing SR (%)", "Height Err. (m)"):
+        assert col in head
+    assert "| first |" in r.stdout and "| second |" in r.stdout
+    assert (tmp_path / "table1.csv").is_file() and (tmp_path / "table1.md").is_file()
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["num_env=4"], "num_env"),                        # misspelled top-level key
+    (["+task.sim.kpp=3"], "task.sim.kpp"),             # misspelled nested key (past Hydra's struct check)
+    (["estimator=dual_horizon"], "dual_horizon"),      # unknown group option
+    (["terrain.cell_size_m=-1"], "cell_size_m"),       # out-of-range value
+    (["resume=/nonexistent/run"], "/nonexistent/run"),  # missing checkpoint
+])
+def test_bad_input_fails_at_once_naming_it(args, needle, tmp_path):
+    r = run("scripts/train.py", "num_envs=2", "device=cpu", *args, f"hydra.run.dir={tmp_path}", check=False,
+            timeout=120)
+    assert r.returncode != 0
+    assert needle in r.stdout + r.stderr
+
+
+def test_incompatible_checkpoint_is_refused(tmp_path):
+    bad = tmp_path / "model_1.pt"
+    torch.save({"foo": 1}, bad)
+    r = run("scripts/play.py", "--checkpoint", str(bad), "--device", "cpu", "--no-video", check=False)
+    assert r.returncode != 0 and "not a dhim checkpoint" in r.stdout + r.stderr
