@@ -17,6 +17,7 @@ device: auto          # auto | cpu | cuda | cuda:N
 resume: null          # a run dir or a model_*.pt to continue from (same config)
 save_interval: 50     # checkpoint every N iterations (and at the end)
 log_dir: null         # null: the Hydra run dir
+time_limit_min: null  # stop (with a checkpoint) after this many minutes of training; resume= continues
 
 hydra:
   run:

@@ -21,7 +21,7 @@ from dhim.utils.config import ConfigError, to_dict
 
 CHECKPOINT_VERSION = 1
 #: config keys a resumed run may change (everything else must match the checkpoint)
-RESUME_MUTABLE = ("max_iterations", "device", "num_envs", "resume", "log_dir", "save_interval")
+RESUME_MUTABLE = ("max_iterations", "device", "num_envs", "resume", "log_dir", "save_interval", "time_limit_min")
 
 
 def _sync(device: str) -> None:
@@ -42,7 +42,7 @@ class DhimRunner(OnPolicyRunner):
     """
 
     def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu",
-                 config: dict | None = None, print_every: int = 1):
+                 config: dict | None = None, print_every: int = 1, time_limit_s: float | None = None):
         super().__init__(env, train_cfg, log_dir=None, device=device)  # no rsl-rl log writer
         self.log_dir = log_dir
         self.config = config or {}
@@ -56,6 +56,8 @@ class DhimRunner(OnPolicyRunner):
         self._ret_acc = torch.zeros(2, device=device)
         self.total_steps = 0
         self.total_time = 0.0
+        self.time_limit_s = time_limit_s  #: stop (with a checkpoint) once a learn() call ran this long
+        self.stop_requested = False  #: set by SIGTERM/SIGINT: finish the iteration, save, return
 
     @property
     def is_main(self) -> bool:
@@ -78,6 +80,7 @@ class DhimRunner(OnPolicyRunner):
         start = self.current_learning_iteration
         end = start + num_learning_iterations
         steps_per_it = self.cfg["num_steps_per_env"] * env.num_envs * self.gpu_world_size
+        t_start = time.perf_counter()
         for it in range(start, end):
             _sync(dev)
             t0 = time.perf_counter()
@@ -107,9 +110,15 @@ class DhimRunner(OnPolicyRunner):
             self.total_time += t2 - t0
             self._iter_times.append(t2 - t0)
             self._log(it, end, steps_per_it, loss_dict)
+            out_of_time = self.time_limit_s is not None and time.perf_counter() - t_start > self.time_limit_s
+            stop = self.stop_requested or out_of_time
             if self.log_dir is not None and self.is_main:
-                if (it + 1) % self.cfg["save_interval"] == 0 or it + 1 == end:
+                if (it + 1) % self.cfg["save_interval"] == 0 or it + 1 == end or stop:
                     self.save(os.path.join(self.log_dir, f"model_{it + 1}.pt"))
+            if stop:
+                why = "stop requested" if self.stop_requested else f"time limit {self.time_limit_s:.0f} s"
+                print(f"[dhim] {why}: stopped after iteration {it + 1} (checkpoint saved; resume= continues)", flush=True)
+                break
         if self.writer is not None:
             self.writer.flush()
 
@@ -236,8 +245,10 @@ def find_checkpoint(path: str) -> str:
 
 def make_runner(cfg: DictConfig, env, log_dir: str | None, device: str | None = None) -> DhimRunner:
     runner_cfg = build_runner_cfg(cfg)
+    limit = cfg.get("time_limit_min")
     return DhimRunner(env, runner_cfg, log_dir=log_dir, device=device or env.device,
-                      config=OmegaConf.to_container(cfg, resolve=True))
+                      config=OmegaConf.to_container(cfg, resolve=True),
+                      time_limit_s=None if limit is None else 60.0 * float(limit))
 
 
 def config_for_resume(cfg: DictConfig, ckpt_path: str, overrides: list[str] | None = None) -> DictConfig:
@@ -302,6 +313,14 @@ def train(cfg: DictConfig, run_dir: str, overrides: list[str] | None = None) -> 
           f"sim2real {env_cfg.sim2real.name}; run dir {log_dir}", flush=True)
     env = LunarPronkEnv(env_cfg, device=device, episode_extras="accumulate")
     runner = make_runner(cfg, env, log_dir=log_dir if rank == 0 else None, device=device)
+
+    def _request_stop(signum, frame):  # SIGTERM/SIGINT: save at the end of this iteration
+        runner.stop_requested = True
+
+    import signal
+
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, _request_stop)
     if ckpt is not None:
         runner.load(ckpt)
         print(f"[dhim] resumed {ckpt}: {runner.current_learning_iteration} iterations done", flush=True)

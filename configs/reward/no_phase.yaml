@@ -11,7 +11,8 @@ w_r: 1.0            # regularization: R_reg = c_torque |tau|^2 + c_action_rate |
 c_torque: 1.0e-4
 c_action_rate: 0.01
 c_joint_vel: 0.0
-w_peak: 1.0         # R_peak = 1[|max h - h_cmd| <= delta_h], once per jump
+w_peak: 10.0        # R_peak = 1[|max h - h_cmd| <= delta_h], once per jump; the paper gives no weight: 10 makes a
+                    # hit jump outweigh its landing penalty (-v_z^2 over a few steps), else standing wins
 delta_h_m: 0.04
 k_z: 4.0            # R_takeoff = exp(-k_z (v_z - v_thr)^2)
 w_f: 1.0            # R_flight = -w_f (roll^2 + pitch^2)

@@ -82,7 +82,7 @@ class RewardCfg:
     c_torque: float = 1.0e-4
     c_action_rate: float = 0.01
     c_joint_vel: float = 0.0
-    w_peak: float = 1.0  #: weight of the one-time R_peak (the paper's indicator: 1)
+    w_peak: float = 10.0  #: weight of the one-time R_peak indicator (the paper gives none; see configs/reward)
     delta_h_m: float = 0.04
     k_z: float = 4.0
     w_f: float = 1.0

@@ -35,7 +35,7 @@ OBS_DIM = 45
 class LunarPronkEnv(VecEnv):
     """The task of SPEC §4 over ``cfg.num_envs`` MuJoCo-Warp worlds."""
 
-    def __init__(self, cfg: EnvCfg, device: str | None = None, episode_extras: str = "indexed"):
+    def __init__(self, cfg: EnvCfg, device: str | None = None, episode_extras: str = "indexed", spec_hook=None):
         cfg.validate()
         self.cfg = cfg
         self.episode_extras = episode_extras
@@ -45,7 +45,7 @@ class LunarPronkEnv(VecEnv):
             self.terrain_map = generate_terrain(cfg.terrain, cfg.terrain.seed)
             hf = HeightField(self.terrain_map.heights_m, self.terrain_map.cell_size_m)
         sim_cfg = replace(cfg.sim, randomize_friction=cfg.sim.randomize_friction or cfg.domain_rand.friction_enabled)
-        self.sim = Simulator(sim_cfg, cfg.num_envs, hf, device)
+        self.sim = Simulator(sim_cfg, cfg.num_envs, hf, device, spec_hook=spec_hook)  # spec_hook: e.g. dhim.matrix
         self.device = self.sim.device
         self.num_envs = cfg.num_envs
         self.num_actions = 12

@@ -124,19 +124,23 @@ class Simulator:
         self.stance_ctrl = np.array(m.key_ctrl[key], dtype=np.float32)
 
     def _buffer_sizes(self) -> tuple[int, int]:
-        """Contact pool and constraint rows from the model, unless configured.
+        """Contact pool and constraint rows, unless configured.
 
-        Each colliding geom meets only the terrain. A sphere/capsule on a plane makes 1-2
-        contacts; on a heightfield up to 4 (mujoco-warp's hfield limit per pair). Rows per
-        contact: condim for pyramidal cones is 2(condim-1), elliptic condim; plus joint limits
-        and friction loss rows. The sizes cover every geom in contact at once, with margin.
+        mujoco-warp's pool (naconmax = nconmax x nworld, shared by all worlds) must hold the
+        broadphase candidate pairs as well as the contacts. Every colliding robot geom overlaps
+        the terrain's bounding box (plane or heightfield), so a world has exactly as many
+        candidate pairs as colliding geoms; contacts are fewer (measured on the CPU, 16 worlds,
+        random actions on the curriculum terrain: at most 6 in a world, 3.2 on average). The
+        pool gets colliding geoms + 8 per world. The per-world row limit njmax covers 16
+        contacts at the cone's rows per contact plus every joint-limit and friction-loss row: a
+        world past that (e.g. a fallen robot lying on many geoms) is flagged, reset and
+        counted, never silently truncated. scripts/bench.py reports contacts per world.
         """
         ng = len(self.colliding_geoms)
-        per_pair = 2 if self.terrain is None else 4
-        nconmax = self.cfg.nconmax or ng * per_pair
+        nconmax = self.cfg.nconmax or ng + 8
         condim = max(self.cfg.foot_condim, 3)
         rows = 2 * (condim - 1) if self.cfg.cone == "pyramidal" else condim
-        njmax = self.cfg.njmax or (nconmax * rows + 2 * self.mjm.njnt + self.mjm.nv)
+        njmax = self.cfg.njmax or (16 * rows + 2 * self.mjm.njnt + self.mjm.nv)
         return int(nconmax), int(njmax)
 
     def _views(self) -> None:

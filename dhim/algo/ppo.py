@@ -1,0 +1,253 @@
+"""PPO that also trains the dual-horizon estimator (SPEC §5).
+
+Selected in the runner dict by ``algorithm.class_name: "dhim.algo.ppo:DHPPO"``; rsl-rl passes
+the other ``algorithm`` keys to the constructor, ``estimator`` among them.
+
+What it changes relative to rsl-rl's PPO:
+
+- ``self.optimizer`` (PPO's) is rebuilt without the estimator's parameters, which get their
+  own Adam (``self.estimator_optimizer``, lr ``estimator.learning_rate``, not KL-adapted).
+- ``update()`` first trains the estimator on the rollout still in storage (PPO's update clears
+  it), for ``estimator.num_epochs`` × ``estimator.num_mini_batches`` minibatches, then runs
+  PPO's update. PPO's minibatches therefore see z from the updated estimator — the policy PPO
+  constrains is the one that will act next (estimator + MLP). Estimator ``.grad`` are set to
+  None before PPO runs, so PPO's gradient clipping over ``actor.parameters()`` and its
+  multi-GPU reduction skip them.
+- The returned loss dict adds ``est_reg``, ``est_nce_short`` / ``est_nce_long`` (the branches
+  present), ``est_total``, ``est_valid_short`` / ``est_valid_long`` (fraction of samples whose
+  future frame lies in the rollout and the episode), and ``mse_vx``, ``mse_vy``, ``mse_vz``,
+  ``mse_h``: the MSE of the estimates on this rollout *before* the estimator trains on it,
+  i.e. of the estimator the policy acted with — an out-of-sample number.
+- ``save()``/``load()`` add the estimator optimizer, the estimator config and the resolved run
+  config (``self.run_config``: the runner dict by default; a train script may replace it with
+  its full resolved config before training). The estimator's weights and frame statistics are
+  part of the actor's state_dict, the normalizers of actor and critic of theirs.
+- The estimator's frame statistics are updated at the end of ``update_estimator`` (once per
+  iteration over the whole rollout, like rsl-rl's normalizers), not by PPO: PPO's part of the
+  update leaves the estimator exactly as it was.
+
+With ``estimator.variant: none`` the actor is a plain ``MLPModel`` and DHPPO is plain PPO
+(plus the config in checkpoints).
+"""
+
+from __future__ import annotations
+
+import copy
+from itertools import chain
+
+import torch
+import torch.nn as nn
+from rsl_rl.algorithms import PPO
+from rsl_rl.models import MLPModel
+from rsl_rl.storage import RolloutStorage
+from rsl_rl.utils import reduce_gradients_in_buckets, resolve_optimizer
+from tensordict import TensorDict
+
+from dhim.estimator import ESTIMATE_NAMES, DualHorizonEstimator, EstimatorCfg
+from dhim.estimator import losses as L
+from dhim.utils.config import ConfigError, from_dict, to_dict
+
+
+class DHPPO(PPO):
+    """rsl-rl PPO + the dual-horizon estimator's own optimization on each rollout."""
+
+    def __init__(
+        self,
+        actor: MLPModel,
+        critic: MLPModel,
+        storage: RolloutStorage,
+        estimator: dict | EstimatorCfg | None = None,
+        optimizer: str = "adam",
+        learning_rate: float = 0.001,
+        **kwargs,
+    ) -> None:
+        super().__init__(actor, critic, storage, optimizer=optimizer, learning_rate=learning_rate, **kwargs)
+        est_module: DualHorizonEstimator | None = getattr(self._raw_actor, "estimator", None)
+        if estimator is None:
+            cfg = self._raw_actor.estimator_cfg if est_module is not None else EstimatorCfg(variant="none")
+        elif isinstance(estimator, EstimatorCfg):
+            cfg = estimator
+        else:
+            cfg = from_dict(EstimatorCfg, estimator, "algorithm.estimator")
+        if est_module is None and cfg.enabled:
+            raise ConfigError(
+                f"algorithm.estimator.variant is {cfg.variant!r} but the actor "
+                f"({type(self._raw_actor).__name__}) has no estimator: use actor.class_name "
+                "'dhim.algo.actor:DHActorModel'"
+            )
+        if est_module is not None:
+            if not cfg.enabled:
+                raise ConfigError("algorithm.estimator.variant is 'none' but the actor has an estimator")
+            ours, theirs = to_dict(cfg), to_dict(self._raw_actor.estimator_cfg)
+            diff = sorted(k for k in ours if ours[k] != theirs.get(k))
+            if diff:
+                raise ConfigError(
+                    "algorithm.estimator and actor.estimator differ in "
+                    + ", ".join(f"{k} ({ours[k]!r} vs {theirs.get(k)!r})" for k in diff)
+                    + ": copy one estimator config into both (dhim.algo.apply_estimator_cfg)"
+                )
+        self.estimator_cfg = cfg
+        self.estimator = est_module
+        self.estimator_optimizer: torch.optim.Optimizer | None = None
+        self.run_config: dict | None = None
+        """Saved as ``config`` in checkpoints (set by ``construct_algorithm`` / the train script)."""
+        self.loaded_config: dict | None = None
+        """The ``config`` of the last checkpoint loaded."""
+
+        if est_module is not None:
+            est_ids = {id(p) for p in est_module.parameters()}
+            ppo_params = [p for p in chain(self.actor.parameters(), self.critic.parameters()) if id(p) not in est_ids]
+            self.optimizer = resolve_optimizer(optimizer)(ppo_params, lr=learning_rate)  # type: ignore
+            self.estimator_optimizer = torch.optim.Adam(
+                [p for p in est_module.parameters() if p.requires_grad], lr=cfg.learning_rate
+            )
+            self._check_storage()
+
+    def _check_storage(self) -> None:
+        cfg, actor, st = self.estimator_cfg, self._raw_actor, self.storage
+        needed = [actor.short_hist_group, actor.long_hist_group, cfg.future_obs_group, cfg.target_group]
+        missing = [g for g in needed if g not in st.observations.keys()]
+        if missing:
+            raise ConfigError(
+                f"algorithm.estimator: observation groups {missing} are not in the rollout storage "
+                f"(env groups: {list(st.observations.keys())})"
+            )
+        if st.observations[cfg.target_group].shape[-1] != len(ESTIMATE_NAMES):
+            raise ConfigError(
+                f"algorithm.estimator.target_group: {cfg.target_group!r} must hold {len(ESTIMATE_NAMES)} values "
+                f"{list(ESTIMATE_NAMES)}, has {st.observations[cfg.target_group].shape[-1]}"
+            )
+        for branch in cfg.branches:
+            if cfg.delta(branch) >= st.num_transitions_per_env:
+                raise ConfigError(
+                    f"algorithm.estimator.delta_{branch}: {cfg.delta(branch)} must be < num_steps_per_env "
+                    f"({st.num_transitions_per_env}), or no sample has a future target"
+                )
+        batch = st.num_transitions_per_env * st.num_envs
+        if batch < cfg.num_mini_batches:
+            raise ConfigError(f"algorithm.estimator.num_mini_batches: {cfg.num_mini_batches} > rollout size {batch}")
+
+    @staticmethod
+    def construct_algorithm(obs: TensorDict, env, cfg: dict, device: str) -> "DHPPO":
+        """rsl-rl's construction, then remember the (resolved) runner dict for checkpoints."""
+        alg = PPO.construct_algorithm(obs, env, cfg, device)
+        alg.run_config = copy.deepcopy(cfg)
+        return alg  # type: ignore[return-value]
+
+    # --- training -------------------------------------------------------------------------------
+    def update(self) -> dict[str, float]:
+        """Train the estimator on the rollout, then PPO (which clears the storage)."""
+        est_stats = self.update_estimator() if self.estimator is not None else {}
+        loss_dict = super().update()
+        loss_dict.update(est_stats)
+        return loss_dict
+
+    def _rollout_tensors(self) -> dict[str, torch.Tensor]:
+        """Flat [T·N, ·] views of what the estimator needs, plus per-branch future masks."""
+        st, cfg, actor = self.storage, self.estimator_cfg, self._raw_actor
+        obs = st.observations
+        out = {
+            "short": obs[actor.short_hist_group].flatten(0, 1),
+            "long": obs[actor.long_hist_group].flatten(0, 1),
+            "target": obs[cfg.target_group].flatten(0, 1),
+            "frames": obs[cfg.future_obs_group].flatten(0, 1),
+        }
+        for branch in cfg.branches:
+            out[f"valid_{branch}"] = L.future_mask(st.dones, cfg.delta(branch)).flatten()
+        return out
+
+    def update_estimator(self) -> dict[str, float]:
+        """L_DH minimization on the rollout in storage with the estimator's own optimizer.
+
+        Returns the mean losses over its minibatches and the pre-update estimate MSEs.
+        """
+        assert self.estimator is not None and self.estimator_optimizer is not None
+        cfg, st, est = self.estimator_cfg, self.storage, self.estimator
+        data = self._rollout_tensors()
+        num_envs = st.num_envs
+        batch_size = st.num_transitions_per_env * num_envs
+        mini_batch_size = batch_size // cfg.num_mini_batches
+        stats: dict[str, float] = {}
+
+        # Out-of-sample error: the estimator as the policy used it while collecting this rollout.
+        with torch.no_grad():
+            sq_err = torch.zeros(len(ESTIMATE_NAMES), device=self.device)
+            for start in range(0, batch_size, mini_batch_size):
+                sl = slice(start, start + mini_batch_size)
+                estimates, _ = est(data["short"][sl], data["long"][sl])
+                sq_err += (estimates - data["target"][sl]).square().sum(dim=0)
+            mse = (sq_err / batch_size).tolist()
+        for name, value in zip(ESTIMATE_NAMES, mse):
+            stats[f"mse_{name}"] = value
+        for branch in cfg.branches:
+            stats[f"est_valid_{branch}"] = data[f"valid_{branch}"].float().mean().item()
+
+        terms = {"est_reg": "reg", "est_total": "total", **{f"est_nce_{b}": f"nce_{b}" for b in cfg.branches}}
+        sums = {k: torch.zeros((), device=self.device) for k in terms}  # summed on device, one sync at the end
+        num_updates = 0
+        for _ in range(cfg.num_epochs):
+            perm = torch.randperm(cfg.num_mini_batches * mini_batch_size, device=self.device)
+            for i in range(cfg.num_mini_batches):
+                idx = perm[i * mini_batch_size : (i + 1) * mini_batch_size]
+                futures = {}
+                for branch in cfg.branches:
+                    fut = L.future_index(idx, cfg.delta(branch), num_envs).clamp_(max=batch_size - 1)
+                    futures[branch] = (data["frames"][fut], data[f"valid_{branch}"][idx])
+                out = est.losses(data["short"][idx], data["long"][idx], data["target"][idx], futures)
+                self.estimator_optimizer.zero_grad(set_to_none=True)
+                out["total"].backward()
+                if self.is_multi_gpu:
+                    self.reduce_estimator_gradients()
+                nn.utils.clip_grad_norm_(est.parameters(), cfg.max_grad_norm)
+                self.estimator_optimizer.step()
+                for key, term in terms.items():
+                    sums[key] += out[term].detach()
+                num_updates += 1
+        # PPO clips and reduces over all actor parameters: estimator grads must not be there.
+        self.estimator_optimizer.zero_grad(set_to_none=True)
+        # Frame statistics: once per update over the whole rollout, as rsl-rl's normalizers.
+        if est.training:
+            est.update_normalization(data["frames"])
+        stats.update({k: v.item() / num_updates for k, v in sums.items()})
+        return stats
+
+    def reduce_estimator_gradients(self) -> None:
+        """Average the estimator's gradients over all ranks (PPO's reduction covers only its own
+        optimizer's parameters). A missing gradient (e.g. a branch without valid samples on this
+        rank) is reduced as zeros so that every rank packs the same buckets."""
+        assert self.estimator is not None
+        params = [p for p in self.estimator.parameters() if p.requires_grad]
+        for p in params:
+            if p.grad is None:
+                p.grad = torch.zeros_like(p)
+        reduce_gradients_in_buckets(params, self.gpu_world_size, self.grad_reduce_bucket_mb)
+
+    # --- checkpoints ----------------------------------------------------------------------------
+    def save(self) -> dict:
+        """PPO's dict (actor incl. estimator and normalizers, critic, PPO optimizer) + estimator
+        optimizer, estimator config and run config. The runner adds ``iter`` and ``infos``."""
+        saved = super().save()
+        if self.estimator_optimizer is not None:
+            saved["estimator_optimizer_state_dict"] = self.estimator_optimizer.state_dict()
+        saved["estimator_cfg"] = to_dict(self.estimator_cfg)
+        saved["config"] = copy.deepcopy(self.run_config)
+        return saved
+
+    def load(self, loaded_dict: dict, load_cfg: dict | None = None, strict: bool = True) -> bool:
+        """Restore what ``save`` wrote. ``load_cfg`` keys as rsl-rl's (``actor``, ``critic``,
+        ``optimizer``, ``iteration``); ``optimizer`` covers both optimizers. Returns whether the
+        runner should restore the iteration."""
+        saved_cfg = loaded_dict.get("estimator_cfg")
+        if saved_cfg is not None and saved_cfg.get("variant") != self.estimator_cfg.variant:
+            raise ConfigError(
+                f"checkpoint has estimator variant {saved_cfg.get('variant')!r}, "
+                f"this run is {self.estimator_cfg.variant!r}"
+            )
+        load_iteration = super().load(loaded_dict, load_cfg, strict)
+        load_optimizer = load_cfg is None or bool(load_cfg.get("optimizer"))
+        if self.estimator_optimizer is not None and load_optimizer:
+            if "estimator_optimizer_state_dict" not in loaded_dict:
+                raise KeyError("checkpoint has no estimator_optimizer_state_dict")
+            self.estimator_optimizer.load_state_dict(loaded_dict["estimator_optimizer_state_dict"])
+        self.loaded_config = loaded_dict.get("config")
+        return load_iteration
