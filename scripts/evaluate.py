@@ -39,8 +39,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.matrix:
         from dhim.matrix.cli import main as matrix_main  # Tables II-III
 
-        return matrix_main(["--checkpoint", *args.checkpoint, *(["--labels", *args.labels] if args.labels else []),
-                            "--device", args.device, *(["--out", args.out] if args.out else []), *rest])
+        fwd = ["--checkpoint", *args.checkpoint, "--speeds", *map(str, args.speeds), "--seed", str(args.seed),
+               "--device", args.device]
+        fwd += ["--labels", *args.labels] if args.labels else []
+        fwd += ["--h-cmd", str(args.h_cmd)] if args.h_cmd is not None else []
+        fwd += ["--out", args.out] if args.out else []
+        return matrix_main(fwd + rest)
     if rest:
         p.error(f"unrecognized arguments: {' '.join(rest)}")
     if args.labels and len(args.labels) != len(args.checkpoint):

@@ -22,9 +22,12 @@ class SuspensionCfg:
       treadmill on a motion platform. The cable to the harness (~2.1 m) then tilts 8 deg when
       the robot drifts 0.3 m sideways — the "lateral motion tilts the cable" disturbance.
     - ``cable_timeconst_s`` / ``cable_dampratio``: the cable's elasticity and damping as the
-      softness of the tendon-limit constraint (MuJoCo solref): 0.02 s, critically damped,
-      is ~8 Hz on the cable's effective mass, a few mm of static stretch (measured in the
-      tests): a steel or Dyneema cable with a harness strap and an in-line tension sensor.
+      softness of the tendon-limit constraint (MuJoCo solref; 0.02 s critically damped is
+      MuJoCo's default). Measured: 0.45 mm of static stretch under the 102 N pull, i.e.
+      ~220 kN/m at the harness — a steel or Dyneema cable of a few metres (EA/L ~ 10^5 N/m).
+      The stiffness sets how hard the cable snaps taut after a slack phase (the peak, not the
+      p5-p95 band, of the tension: ``--tension-demo`` peaks at ~130 / 55 / 31 kg-equivalent
+      for 0.02 / 0.05 / 0.1 s); a softer harness strap is a larger value.
     - ``pulley_friction_n``: dry (Coulomb) friction on the counterweight's motion: the pulley
       bearings and the cable running over the sheaves, referred to the counterweight branch.
       ~3 % of the 51 N cable tension. It is a joint friction of the counterweight, not MuJoCo's

@@ -81,7 +81,7 @@ class MatrixEnv(LunarPronkEnv):
         self._trials_host = trials
         self._virtual = terrain
         self._matrix_ready = False
-        super().__init__(matrix_env_cfg(env_cfg, len(trials), mcfg), device=device, episode_extras="indexed",
+        super().__init__(matrix_env_cfg(env_cfg, len(trials), mcfg), device=device, episode_extras="accumulate",
                          spec_hook=self.scene.spec_hook)
 
     # ------------------------------------------------------------------ setup

@@ -54,6 +54,7 @@ class MatrixRig:
         self.tilt = torch.zeros(n, 2, device=dev)  #: current (phi, theta) of the platform [rad]
         self.belt_speed = torch.zeros(n, device=dev)  #: belt surface speed, backwards [m/s]
         self.harness_local = torch.tensor(scene.harness_local, device=dev, dtype=torch.float32)
+        self._pulley = torch.tensor(scene.pulley_pos, device=dev, dtype=torch.float32)
         p = self.cfg.platform
         self.half_wrap = float(p.belt_wrap_m)
         self.max_tilt = math.radians(p.max_tilt_deg)
@@ -133,8 +134,7 @@ class MatrixRig:
         """Counterweight slide position (n,) that makes the cable exactly taut for a trunk at
         (pos, quat) (world)."""
         h = trunk_pos + quat_rotate(trunk_quat, self.harness_local.expand_as(trunk_pos))
-        pulley = torch.tensor(self.scene.pulley_pos, device=self.device, dtype=torch.float32)
-        d = (pulley - h).norm(dim=-1)
+        d = (self._pulley - h).norm(dim=-1)
         sc = self.scene
         return float(sc.cw_pulley_pos[2] - sc.cw_rest_pos[2]) - 2.0 * (sc.cable_length_max - d)
 

@@ -30,8 +30,6 @@ x along the treadmill, z up; Earth gravity):
 
 from __future__ import annotations
 
-import math
-
 import mujoco
 import numpy as np
 
@@ -198,7 +196,3 @@ class MatrixScene:
                 f"cable L_max {self.cable_length_max:.3f} m, friction {s.pulley_friction_n} N, "
                 f"tilt <= {self.cfg.platform.max_tilt_deg} deg at <= {self.cfg.platform.max_rate_dps} deg/s, "
                 f"deck {self.cfg.platform.deck_length_m} x {self.cfg.platform.deck_width_m} m")
-
-
-def deg2rad(x: float) -> float:
-    return math.radians(x)
