@@ -210,3 +210,16 @@ def test_stock_rsl_rl_runner_runs_one_iteration_on_the_env():
     runner.learn(1)
     after = list(runner.alg.actor.parameters())
     assert any(not torch.equal(a, b) for a, b in zip(after, before))
+
+
+def test_default_buffers_hold_random_motion_on_the_curriculum_terrain():
+    """The auto-sized contact pool and row limits never overflow under flailing (a pool that
+    misses the broadphase pairs flags every world at every step)."""
+    cfg = compose(["terrain=curriculum", "device=cpu", "sim2real=dr_pd"])
+    env = LunarPronkEnv(build_env_cfg(cfg, num_envs=8), device="cpu", episode_extras="accumulate")
+    g = torch.Generator().manual_seed(0)
+    for _ in range(60):
+        env.step(torch.randn(8, 12, generator=g))
+    stats = env.pop_episode_stats()
+    assert stats["reset_overflow_worlds"] == 0 and stats["reset_nonfinite_worlds"] == 0
+    assert not env.sim.overflow_report().get("BROADPHASE") and not env.sim.overflow_report().get("NARROWPHASE")
