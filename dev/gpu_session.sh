@@ -28,6 +28,7 @@ bench-train)
   while [ "$(el)" -lt "${3:-560}" ]; do sleep 10; done
   tail -n 5 /tmp/train.log; grep -c '^it ' /tmp/train.log
   cp /tmp/train.log "$OUT/train_log_1.txt"
+  last=$(ls -t /tmp/train/model_*.pt 2>/dev/null | head -1); [ -n "$last" ] && cp "$last" "$OUT/"
   ;;
 finish)
   while pgrep -f scripts/train.py > /dev/null && [ "$(el)" -lt "$2" ]; do sleep 10; done

@@ -98,11 +98,17 @@ def build_model(cfg: SimCfg, terrain: HeightField | None = None, spec_hook=None)
         if cls == "foot":
             g.condim = cfg.foot_condim
 
+    # a regolith-grey checker so videos show motion and depth (visual only)
+    spec.add_texture(name="regolith", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+                     rgb1=[0.52, 0.52, 0.50], rgb2=[0.44, 0.44, 0.43], width=256, height=256)
+    spec.add_material(name="regolith", textures=["", "regolith"], texrepeat=[40, 40], texuniform=True)
+    spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+                     rgb1=[0.05, 0.05, 0.08], rgb2=[0.0, 0.0, 0.0], width=64, height=64)
     wb = spec.worldbody
     if terrain is None:
         wb.add_geom(
             name=TERRAIN_GEOM, type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0.0, 0.0, 0.05],
-            contype=1, conaffinity=0, friction=[cfg.terrain_friction, 0.005, 0.0001], rgba=[0.55, 0.55, 0.52, 1],
+            contype=1, conaffinity=0, friction=[cfg.terrain_friction, 0.005, 0.0001], material="regolith",
             group=TERRAIN_GROUP,
         )
     else:
@@ -120,7 +126,7 @@ def build_model(cfg: SimCfg, terrain: HeightField | None = None, spec_hook=None)
         wb.add_geom(
             name=TERRAIN_GEOM, type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname="terrain_hfield",
             pos=[terrain.x0 + sx / 2, terrain.y0 + sy / 2, lo], contype=1, conaffinity=0,
-            friction=[cfg.terrain_friction, 0.005, 0.0001], rgba=[0.55, 0.55, 0.52, 1], group=TERRAIN_GROUP,
+            friction=[cfg.terrain_friction, 0.005, 0.0001], material="regolith", group=TERRAIN_GROUP,
         )
     # a light so offscreen renders are not black
     wb.add_light(pos=[0, 0, 4], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
