@@ -124,10 +124,21 @@ def bench_env(args, n: int, terrain: str, with_policy: bool) -> dict:
         return torch.randn(n, 12, device=dev, generator=g) * 0.5
 
     obs = env.get_observations()
+    sync_check = None
     with torch.inference_mode():
         for _ in range(args.warmup):
             obs, *_ = env.step(actions(obs))
         _sync(dev)
+        if dev.startswith("cuda"):  # prove the step path never waits for the host
+            torch.cuda.set_sync_debug_mode("error")
+            try:
+                for _ in range(3):
+                    obs, *_ = env.step(actions(obs))
+                sync_check = "no host sync in env.step" + (" + policy" if actor is not None else "")
+            except RuntimeError as e:
+                sync_check = f"host sync: {str(e).splitlines()[0][:160]}"
+            finally:
+                torch.cuda.set_sync_debug_mode("default")
         setup = time.time() - t0
         t0 = time.time()
         for _ in range(args.steps):
@@ -135,7 +146,7 @@ def bench_env(args, n: int, terrain: str, with_policy: bool) -> dict:
         _sync(dev)
         el = time.time() - t0
     stats = env.pop_episode_stats()
-    return {"env_steps_per_s": n * args.steps / el, "setup_s": round(setup, 1), "device": dev,
+    return {"env_steps_per_s": n * args.steps / el, "setup_s": round(setup, 1), "device": dev, "sync_check": sync_check,
             "reset_nonfinite_worlds": stats.get("reset_nonfinite_worlds"), "reset_overflow_worlds": stats.get("reset_overflow_worlds")}
 
 

@@ -75,6 +75,8 @@ class LunarPronkEnv(VecEnv):
         gx, gy = torch.meshgrid(ax, ax, indexing="ij")
         self.scan_offsets = torch.stack([gx.ravel(), gy.ravel(), torch.zeros_like(gx.ravel())], -1)  # (P, 3)
         self._noise_vec = self._make_noise_vec()
+        self._down = torch.tensor([0.0, 0.0, -1.0], device=dev).expand(self.num_envs, 3)
+        self._vx_choices = torch.tensor(cfg.commands.vx_choices_mps or [0.0], device=dev)
         self.obs_scale_vec = self._make_obs_scale()
 
         # per-env state
@@ -107,6 +109,11 @@ class LunarPronkEnv(VecEnv):
         self._ring_len = max(self._ring_len, cfg.obs.short_len)
         self._ring = z(n, self._ring_len, OBS_DIM)
         self._ptr = 0
+        L, oc = self._ring_len, cfg.obs
+        ptrs = torch.arange(L, device=dev).unsqueeze(1)
+        #: for each ring position of the newest frame, the ring slots of the windows, oldest first
+        self._short_slots = (ptrs - torch.arange(oc.short_len - 1, -1, -1, device=dev)) % L
+        self._long_slots = (ptrs - oc.long_stride * torch.arange(oc.long_len - 1, -1, -1, device=dev)) % L
         # logging accumulators (device)
         self._acc: dict[str, torch.Tensor] = {}
         self.bad_world_counts = {"nonfinite": z((), dtype=torch.long), "overflow": z((), dtype=torch.long)}
@@ -159,8 +166,7 @@ class LunarPronkEnv(VecEnv):
         self.base_lin_vel_w = s.qvel[:, 0:3]
         self.base_lin_vel_b = quat_rotate_inverse(self.base_quat, self.base_lin_vel_w)
         self.base_ang_vel_b = s.qvel[:, 3:6]  # free joint: angular velocity in the body frame
-        down = torch.tensor([0.0, 0.0, -1.0], device=self.device).expand(self.num_envs, 3)
-        self.projected_gravity = quat_rotate_inverse(self.base_quat, down)
+        self.projected_gravity = quat_rotate_inverse(self.base_quat, self._down)
         self.joint_pos = q[:, 7:19]
         self.joint_vel = s.qvel[:, 6:18]
         self.com_w = s.subtree_com[:, s.trunk_body]
@@ -352,9 +358,8 @@ class LunarPronkEnv(VecEnv):
         # commands
         cc = cfg.commands
         if cc.vx_choices_mps:
-            choices = torch.tensor(cc.vx_choices_mps, device=dev)
             idx = torch.randint(len(cc.vx_choices_mps), (n,), device=dev, generator=self.gen)
-            vx = choices[idx]
+            vx = self._vx_choices[idx]
         else:
             vx = self._rand(*cc.vx_range_mps, n)
         h = self._rand(*cc.h_cmd_range_m, n)
@@ -422,11 +427,8 @@ class LunarPronkEnv(VecEnv):
         self._ptr = (self._ptr + 1) % self._ring_len
         self._ring[:, self._ptr] = o
         self._ring = torch.where(reset_mask.view(-1, 1, 1), o.unsqueeze(1).expand_as(self._ring), self._ring)
-        L = self._ring_len
-        short_idx = [(self._ptr - k) % L for k in range(oc.short_len - 1, -1, -1)]
-        long_idx = [(self._ptr - k * oc.long_stride) % L for k in range(oc.long_len - 1, -1, -1)]
-        short = self._ring[:, short_idx].reshape(self.num_envs, -1)
-        long = self._ring[:, long_idx].reshape(self.num_envs, -1)
+        short = self._ring.index_select(1, self._short_slots[self._ptr]).reshape(self.num_envs, -1)
+        long = self._ring.index_select(1, self._long_slots[self._ptr]).reshape(self.num_envs, -1)
 
         # privileged critic input
         yaw_q = yaw_quat(torch.atan2(
