@@ -9,6 +9,7 @@ The batch dimension is dynamic.
 
 from __future__ import annotations
 
+import inspect
 import os
 import warnings
 
@@ -25,7 +26,9 @@ def export_onnx(actor: nn.Module, path: str | os.PathLike, verbose: bool = False
     """
     path = os.fspath(path)
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    module = actor.as_onnx(verbose=verbose)
+    # rsl-rl 5.5.1's MLPModel.as_onnx takes `verbose`, 5.5.2's takes nothing
+    takes_verbose = "verbose" in inspect.signature(actor.as_onnx).parameters
+    module = actor.as_onnx(verbose=verbose) if takes_verbose else actor.as_onnx()
     module = module.to("cpu").eval()
     # Batch 2: torch.export specializes a dimension of size 1, which would freeze the batch.
     dummy = tuple(x.expand(2, *x.shape[1:]).contiguous() for x in module.get_dummy_inputs())
