@@ -12,7 +12,25 @@ OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
 FAST=(cone=pyramidal impratio=1.0 foot_condim=3 iterations=15 ls_iterations=10)
 FAST_HYDRA=(task.sim.cone=pyramidal task.sim.impratio=1.0 task.sim.foot_condim=3 task.sim.iterations=15 task.sim.ls_iterations=10)
 T0=$(date +%s); el() { echo $(( $(date +%s) - T0 )); }
+B=(python scripts/bench.py --steps 100 --warmup 20)
 case "$1" in
+bench)  # everything issue 7 asks, most important first; then a short training at scale
+  nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader | tee "$OUT/card.txt"
+  timeout 200 "${B[@]}" --num-envs 4096 --terrain curriculum --mode physics --sim "${FAST[@]}" 2>&1 | grep '^{' | tee -a "$OUT/bench.jsonl"
+  timeout 120 "${B[@]}" --num-envs 4096 --terrain curriculum --mode env policy --sim "${FAST[@]}" 2>&1 | grep '^{' | tee -a "$OUT/bench.jsonl"
+  timeout 150 "${B[@]}" --num-envs 4096 --terrain curriculum --mode physics env 2>&1 | grep '^{' | tee -a "$OUT/bench.jsonl"
+  timeout 100 "${B[@]}" --num-envs 4096 --terrain curriculum --mode ppo --iterations 2 --sim "${FAST[@]}" 2>&1 | grep '^{' | tee -a "$OUT/bench.jsonl"
+  echo "[t=$(el)s] core benches done"
+  timeout 100 "${B[@]}" --num-envs 1024 8192 --terrain curriculum plane --mode physics --sim "${FAST[@]}" 2>&1 | grep '^{' | tee -a "$OUT/bench.jsonl"
+  echo "[t=$(el)s] scaling done"
+  left=$(( ${2:-540} - $(el) - 40 ))
+  if [ "$left" -gt 60 ]; then
+    timeout "$left" python scripts/train.py task=lunar_pronk num_envs=4096 max_iterations=5000 time_limit_min=$(( (left - 45) / 60 )) \
+        save_interval=25 "${FAST_HYDRA[@]}" hydra.run.dir=/tmp/train > /tmp/train.log 2>&1
+    tail -n 4 /tmp/train.log; cp /tmp/train.log "$OUT/train_log.txt"
+    last=$(ls -t /tmp/train/model_*.pt 2>/dev/null | head -1); [ -n "$last" ] && cp "$last" "$OUT/"
+  fi
+  ;;
 bench-train)
   nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader | tee "$OUT/card.txt"
   timeout 240 python scripts/bench.py --num-envs 4096 --terrain curriculum plane --mode physics --steps 100 --sim "${FAST[@]}" 2>&1 | grep '^{' | tee -a "$OUT/bench.jsonl"
