@@ -145,8 +145,8 @@ class DhimRunner(OnPolicyRunner):
                     w.add_scalar("Train/mean_reward", v, it)
                 else:
                     w.add_scalar(f"Episode/{k}", v, it)
-            if "survival_s" in ep:
-                w.add_scalar("Train/mean_episode_length", ep["survival_s"] / env.dt, it)
+            if "episode_s" in ep:
+                w.add_scalar("Train/mean_episode_length", ep["episode_s"] / env.dt, it)
                 w.add_scalar("Train/mean_reward/time", ep.get("return", 0.0), int(self.total_time))
             for k, v in loss_dict.items():
                 w.add_scalar(f"Loss/{k}", v, it)
@@ -166,7 +166,7 @@ class DhimRunner(OnPolicyRunner):
         if self.is_main and (it % self.print_every == 0 or it + 1 == end):
             parts = [f"it {it + 1}/{end}", f"{fps / 1000:.1f}k steps/s",
                      f"reward {ep['return']:.2f}" if "return" in ep else "reward -",
-                     f"ep len {ep['survival_s'] / env.dt:.0f}" if "survival_s" in ep else "ep len -"]
+                     f"ep len {ep['episode_s'] / env.dt:.0f}" if "episode_s" in ep else "ep len -"]
             if "survival_s" in ep:
                 parts.append(f"survival {ep['survival_s']:.1f}s")
             if "landing_success" in ep:

@@ -82,6 +82,9 @@ class LunarPronkEnv(VecEnv):
         # per-env state
         z = lambda *shape, dtype=torch.float32: torch.zeros(*shape, device=dev, dtype=dtype)  # noqa: E731
         self.episode_length_buf = z(n, dtype=torch.long)
+        #: steps since the last reset; unlike episode_length_buf, which rsl-rl may start at a
+        #: random value to spread the time-outs, this is what survival and the curriculum use
+        self.alive_steps = z(n, dtype=torch.long)
         self.actions = z(n, 12)
         self.last_actions = z(n, 12)
         self.vx_cmd = z(n)
@@ -189,6 +192,7 @@ class LunarPronkEnv(VecEnv):
         self._apply_disturbance()
         self.sim.step(self.default_q + cfg.action_scale * a)
         self.episode_length_buf = self.episode_length_buf + 1
+        self.alive_steps = self.alive_steps + 1
         self._update_state()
 
         nonfinite, overflow = self.sim.bad_worlds(cfg.termination.max_speed_mps)
@@ -312,12 +316,15 @@ class LunarPronkEnv(VecEnv):
     # ------------------------------------------------------------------ resets
     def _episode_end(self, dones: torch.Tensor, time_out: torch.Tensor) -> None:
         """Per-episode statistics of the envs that are done now, and the curriculum update."""
-        ep_s = self.episode_length_buf.float() * self.dt
+        ep_s = self.alive_steps.float() * self.dt
+        # a time-out survived: with rsl-rl's random initial episode lengths the first episodes
+        # of a run are cut short, which must neither read as a fall nor demote a terrain level
+        surv_s = torch.where(time_out, torch.full_like(ep_s, self.cfg.episode_length_s), ep_s)
         landing_rate = self.landing_successes / self.landings.clamp(min=1.0)
         apex_err = self.apex_err_sum / self.jump_count.clamp(min=1.0)
         stats = {f"rew_{k}": v / ep_s.clamp(min=self.dt) for k, v in self.episode_sums.items()}
         stats.update({
-            "survival_s": ep_s, "time_out": time_out.float(), "jumps": self.jump_count,
+            "survival_s": surv_s, "episode_s": ep_s, "time_out": time_out.float(), "jumps": self.jump_count,
             "landing_success": landing_rate, "peak_height_error_m": apex_err,
         })
         valid = {"landing_success": self.landings > 0, "peak_height_error_m": self.jump_count > 0}
@@ -326,7 +333,7 @@ class LunarPronkEnv(VecEnv):
         if self.curriculum is not None:
             stats["terrain_level"] = self.curriculum.levels.float()
             ls = torch.where(self.landings > 0, landing_rate, torch.full_like(landing_rate, float("nan")))
-            self.curriculum.update(dones, ep_s, self.cfg.episode_length_s, ls)
+            self.curriculum.update(dones, surv_s, self.cfg.episode_length_s, ls)
         if self.episode_extras == "accumulate":
             for k, v in stats.items():
                 m = dones & valid.get(k, dones)
@@ -396,6 +403,7 @@ class LunarPronkEnv(VecEnv):
         # bookkeeping
         zero = torch.zeros(n, device=dev)
         self.episode_length_buf = torch.where(mask, torch.zeros_like(self.episode_length_buf), self.episode_length_buf)
+        self.alive_steps = torch.where(mask, torch.zeros_like(self.alive_steps), self.alive_steps)
         self.actions = torch.where(m1, torch.zeros_like(self.actions), self.actions)
         self.last_actions = torch.where(m1, torch.zeros_like(self.last_actions), self.last_actions)
         self.disturb_steps = torch.where(mask, torch.zeros_like(self.disturb_steps), self.disturb_steps)
