@@ -67,8 +67,8 @@ class LunarPronkEnv(VecEnv):
         s = self.sim
         self.foot_geoms = torch.tensor(s.foot_geoms, device=dev)
         bad_geoms = [g for c in cfg.termination.contact_classes for g in s.geoms_by_class[c] if g in s.colliding_geoms]
-        self._bad_lut = self._lut(bad_geoms)
-        self._foot_lut = self._lut(s.foot_geoms)
+        self._bad_lut = s.contact_lookup(bad_geoms)
+        self._foot_lut = s.contact_lookup(s.foot_geoms)
         self.foot_radius = float(s.mjm.geom_size[s.foot_geoms[0], 0])
         k = cfg.obs.scan_points
         ax = (torch.arange(k, device=dev, dtype=torch.float32) - (k - 1) / 2) * cfg.obs.scan_spacing_m
@@ -131,11 +131,6 @@ class LunarPronkEnv(VecEnv):
         self.reset()
 
     # ------------------------------------------------------------------ helpers
-    def _lut(self, geoms: list[int]) -> tuple[torch.Tensor, int]:
-        lut = torch.full((self.sim.mjm.ngeom + 1,), -1, dtype=torch.long, device=self.device)
-        lut[torch.as_tensor(geoms, dtype=torch.long, device=self.device)] = torch.arange(len(geoms), device=self.device)
-        return lut, len(geoms)
-
     def _rand(self, lo: float, hi: float, *shape: int) -> torch.Tensor:
         return lo + (hi - lo) * torch.rand(*shape, device=self.device, generator=self.gen)
 
@@ -177,7 +172,7 @@ class LunarPronkEnv(VecEnv):
         self.v_z = self.base_lin_vel_w[:, 2]
         feet = s.geom_xpos[:, self.foot_geoms]  # (N, 4, 3)
         self.foot_heights = feet[..., 2] - self.foot_radius - s.heights.height_at(feet[..., :2])
-        self.foot_contact = s._contact_scatter(*self._foot_lut)
+        self.foot_contact = s.in_contact(self._foot_lut)
         self.roll, self.pitch = R.roll_pitch_from_quat(self.base_quat)
 
     # ------------------------------------------------------------------ VecEnv
@@ -278,7 +273,7 @@ class LunarPronkEnv(VecEnv):
 
     # ------------------------------------------------------------------ terminations
     def _terminated(self) -> torch.Tensor:
-        bad_contact = self.sim._contact_scatter(*self._bad_lut).any(-1)
+        bad_contact = self.sim.in_contact(self._bad_lut).any(-1)
         tilt = self.projected_gravity[:, 2] > -math.cos(self.cfg.termination.tilt_limit_rad)
         return bad_contact | tilt
 

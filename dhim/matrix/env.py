@@ -171,7 +171,7 @@ class MatrixEnv(LunarPronkEnv):
         nonfinite, overflow = self.sim.bad_worlds(cfg.termination.max_speed_mps)
         bad = nonfinite | overflow
         self._update_jumps()
-        contact = self.sim._contact_scatter(*self._bad_lut).any(-1)
+        contact = self.sim.in_contact(self._bad_lut).any(-1)
         tilt = self.projected_gravity[:, 2] > -math.cos(cfg.termination.tilt_limit_rad)
         hx, hy = self.deck_half
         off = (self.deck_xy[:, 0].abs() > hx) | (self.deck_xy[:, 1].abs() > hy)

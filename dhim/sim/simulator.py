@@ -253,16 +253,17 @@ class Simulator:
         self.reset_worlds(mask, q, torch.zeros_like(self.qvel), self.stance_ctrl_t.expand(self.nworld, -1))
 
     # ------------------------------------------------------------------ queries
-    def geom_in_contact(self, geom_ids: list[int] | torch.Tensor) -> torch.Tensor:
-        """(nworld, len(geom_ids)) bool: geom touches the terrain (signed distance below
-        cfg.contact_dist_threshold_m). A scatter over the contact pool: no host sync."""
+    def contact_lookup(self, geom_ids: list[int]) -> tuple[torch.Tensor, int]:
+        """A geom-id -> column table for ``in_contact`` (build once, outside the step path)."""
         ids = torch.as_tensor(geom_ids, device=self.device, dtype=torch.long)
-        k = ids.numel()
         lut = torch.full((self.mjm.ngeom + 1,), -1, dtype=torch.long, device=self.device)
-        lut[ids] = torch.arange(k, device=self.device)
-        return self._contact_scatter(lut, k)
+        lut[ids] = torch.arange(ids.numel(), device=self.device)
+        return lut, int(ids.numel())
 
-    def _contact_scatter(self, lut: torch.Tensor, k: int) -> torch.Tensor:
+    def in_contact(self, lookup: tuple[torch.Tensor, int]) -> torch.Tensor:
+        """(nworld, k) bool: the k geoms of ``lookup`` touch the terrain (signed distance below
+        cfg.contact_dist_threshold_m). A scatter over the contact pool: no host sync."""
+        lut, k = lookup
         g = self._con_geom.long()
         other = torch.where(g[:, 0] == self.terrain_geom, g[:, 1], g[:, 0])
         col = lut[other.clamp(min=0)]
@@ -271,6 +272,10 @@ class Simulator:
         out = torch.zeros(self.nworld * k + 1, dtype=torch.bool, device=self.device)
         out.index_fill_(0, flat, True)
         return out[:-1].view(self.nworld, k)
+
+    def geom_in_contact(self, geom_ids: list[int]) -> torch.Tensor:
+        """``in_contact`` for a list of geom ids (builds the table each call: tests, tools)."""
+        return self.in_contact(self.contact_lookup(geom_ids))
 
     def bad_worlds(self, max_speed: float = 50.0) -> tuple[torch.Tensor, torch.Tensor]:
         """(nonfinite_or_exploded, buffer_overflow) per world, as device bool tensors."""
