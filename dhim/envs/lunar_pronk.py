@@ -246,7 +246,7 @@ class LunarPronkEnv(VecEnv):
 
     def _reward(self, jump_ended: torch.Tensor, terminated: torch.Tensor) -> torch.Tensor:
         rc = self.cfg.reward
-        v_thr, g, up, down = self.phase()
+        v_thr, g, up, down = self._phase = self.phase()  # reused by the disturbance trigger
         if rc.gated:
             w_takeoff, w_flight, w_land = R.phase_weights(g, up, down)
         else:
@@ -282,7 +282,7 @@ class LunarPronkEnv(VecEnv):
         """Start a pulse when a world enters the takeoff or landing phase (rising edge of its
         phase weight), with the configured probability, unless one is running."""
         dc = self.cfg.sim2real.disturbance
-        v_thr, g, up, down = self.phase()
+        v_thr, g, up, down = self._phase  # this step's phase, computed by _reward
         w_takeoff, _, w_land = R.phase_weights(g, up, down)
         entered = torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
         if dc.on_takeoff:
