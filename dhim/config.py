@@ -94,7 +94,3 @@ def build_runner_cfg(cfg: DictConfig) -> dict:
     runner["save_interval"] = int(cfg.save_interval)
     runner["seed"] = int(cfg.seed)
     return runner
-
-
-def to_yaml(cfg: DictConfig) -> str:
-    return OmegaConf.to_yaml(cfg, resolve=True)

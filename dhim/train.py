@@ -3,6 +3,7 @@ config, resume) and the function behind ``scripts/train.py``."""
 
 from __future__ import annotations
 
+import copy
 import datetime
 import glob
 import os
@@ -10,7 +11,6 @@ import re
 import statistics
 import time
 from pathlib import Path
-from typing import Any
 
 import torch
 from omegaconf import DictConfig, OmegaConf
@@ -185,7 +185,7 @@ class DhimRunner(OnPolicyRunner):
             "iter": self.current_learning_iteration,  # completed iterations
             "infos": infos,
             "config": self.config,
-            "runner_cfg": _cpu_safe(self.cfg),
+            "runner_cfg": copy.deepcopy(self.cfg),
             "env_cfg": to_dict(self.env.cfg) if hasattr(self.env.cfg, "__dataclass_fields__") else None,
             "dhim_checkpoint_version": CHECKPOINT_VERSION,
             "total_steps": self.total_steps,
@@ -202,14 +202,6 @@ class DhimRunner(OnPolicyRunner):
         self.total_steps = int(ck.get("total_steps", 0))
         self.total_time = float(ck.get("total_time_s", 0.0))
         return ck
-
-
-def _cpu_safe(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {k: _cpu_safe(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_cpu_safe(v) for v in x]
-    return x
 
 
 def load_checkpoint(path: str, map_location: str | None = "cpu") -> dict:

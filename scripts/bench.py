@@ -43,19 +43,11 @@ def _gpu_mem(device: str) -> dict:
             "torch_peak_alloc_gib": round(torch.cuda.max_memory_allocated() / 2**30, 3)}
 
 
-def _sim_overrides(args) -> dict:
-    out = {}
-    for kv in args.sim or []:
-        k, v = kv.split("=", 1)
-        out[k] = json.loads(v) if v[:1] in "[{0123456789-tfn" and v not in ("newton",) else v
-    return out
-
-
 def bench_physics(args, n: int, terrain: str) -> dict:
     from dhim.sim.config import SimCfg
     from dhim.sim.model import HeightField
     from dhim.sim.simulator import Simulator
-    from dhim.utils.config import from_dict
+    from dhim.utils.config import from_dict, parse_overrides
 
     hf = None
     if terrain == "rough":
@@ -66,7 +58,7 @@ def bench_physics(args, n: int, terrain: str) -> dict:
 
         tm = generate_terrain(TerrainCfg())
         hf = HeightField(tm.heights_m, tm.cell_size_m)
-    cfg = from_dict(SimCfg, _sim_overrides(args), "sim")
+    cfg = from_dict(SimCfg, parse_overrides(args.sim), "sim")
     t0 = time.time()
     sim = Simulator(cfg, n, hf, args.device)
     if hf is not None:  # spread the robots over the terrain

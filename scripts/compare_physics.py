@@ -88,12 +88,10 @@ def main() -> None:
     p.add_argument("--out", default=None, help="PNG of both CoM height trajectories")
     args = p.parse_args()
 
+    from dhim.utils.config import parse_overrides
+
     def parse(s: str) -> dict:
-        out = {}
-        for kv in shlex.split(s):
-            k, v = kv.split("=", 1)
-            out[k] = json.loads(v) if v[:1] in "[{0123456789-tfn" else v
-        return out
+        return parse_overrides(shlex.split(s))
 
     ra = run(parse(args.a), args.terrain, args.device, args.steps)
     rb = run(parse(args.b), args.terrain, args.device, args.steps)

@@ -19,7 +19,7 @@ from tensordict import TensorDict
 
 from dhim.envs import rewards as R
 from dhim.envs.config import EnvCfg
-from dhim.envs.math_utils import quat_rotate, quat_rotate_inverse, yaw_quat
+from dhim.envs.math_utils import heading, quat_rotate, quat_rotate_inverse, yaw_quat
 from dhim.sim.model import HeightField
 from dhim.sim.simulator import Simulator
 from dhim.terrain import TerrainCurriculum, generate_terrain
@@ -233,7 +233,7 @@ class LunarPronkEnv(VecEnv):
         self.landing_successes = self.landing_successes + landing_ok.float()
         self.touchdown_roll = torch.where(touchdown, self.roll, self.touchdown_roll)
         self.touchdown_pitch = torch.where(touchdown, self.pitch, self.touchdown_pitch)
-        self.last_jump_ended, self.last_touchdown, self.last_landing_ok = jump_ended, touchdown, landing_ok
+        self.last_jump_ended = jump_ended  # play.py marks jump cycles with it
         return jump_ended, touchdown, landing_ok
 
     # ------------------------------------------------------------------ reward
@@ -251,7 +251,6 @@ class LunarPronkEnv(VecEnv):
             w_takeoff, w_flight, w_land = R.phase_weights(g, up, down)
         else:
             w_takeoff = w_flight = w_land = torch.ones_like(g)
-        self.w_takeoff, self.w_land = w_takeoff, w_land
         terms = {
             "velocity": rc.w_v * R.velocity_tracking(self.base_lin_vel_b[:, 0], self.vx_cmd, rc.k_v),
             "regularization": -rc.w_r * R.regularization(
@@ -434,9 +433,7 @@ class LunarPronkEnv(VecEnv):
         long = self._ring.index_select(1, self._long_slots[self._ptr]).reshape(self.num_envs, -1)
 
         # privileged critic input
-        yaw_q = yaw_quat(torch.atan2(
-            2.0 * (self.base_quat[:, 0] * self.base_quat[:, 3] + self.base_quat[:, 1] * self.base_quat[:, 2]),
-            1.0 - 2.0 * (self.base_quat[:, 2] ** 2 + self.base_quat[:, 3] ** 2)))
+        yaw_q = yaw_quat(heading(self.base_quat))
         pts = self.com_w.unsqueeze(1) + quat_rotate(yaw_q.unsqueeze(1).expand(-1, self.scan_offsets.shape[0], -1),
                                                     self.scan_offsets.unsqueeze(0).expand(self.num_envs, -1, -1))
         scan = (self.com_w[:, 2:3] - self.sim.heights.height_at(pts[..., :2]) - self.cfg.reward.h_stance_m).clamp(-1.0, 1.0)
@@ -459,9 +456,5 @@ class LunarPronkEnv(VecEnv):
         )
 
     # ------------------------------------------------------------------ misc
-    @property
-    def num_obs(self) -> int:
-        return OBS_DIM
-
     def close(self) -> None:
         pass

@@ -114,7 +114,7 @@ class MatrixScene:
 
     # ------------------------------------------------------------------ the hook
     def spec_hook(self, spec: mujoco.MjSpec) -> None:
-        cfg, s, p = self.cfg, self.cfg.suspension, self.cfg.platform
+        s, p = self.cfg.suspension, self.cfg.platform
         spec.option.gravity = [0.0, 0.0, -self.g_earth]
         wb = spec.worldbody
 

@@ -284,9 +284,6 @@ class Simulator:
         overflow = (self.overflow & BUFFER_OVERFLOWS) != 0
         return (~finite) | exploded, overflow
 
-    def solver_limited(self) -> torch.Tensor:
-        return (self.overflow & SOLVER_LIMITS) != 0
-
     def overflow_report(self) -> dict[str, int]:
         """Host-side summary of the overflow flags (reads the device: call it when logging)."""
         flags = self.overflow.cpu().numpy()

@@ -119,3 +119,17 @@ def to_dict(obj: Any) -> Any:
     if isinstance(obj, dict):
         return {k: to_dict(v) for k, v in obj.items()}
     return obj
+
+
+def parse_overrides(items: list[str] | None) -> dict[str, Any]:
+    """``["cone=pyramidal", "iterations=15", "terrain_collision_classes=[foot,trunk]"]`` -> a dict,
+    values parsed as YAML (numbers, booleans, null, lists); for scripts' ``key=value`` options."""
+    import yaml
+
+    out: dict[str, Any] = {}
+    for kv in items or []:
+        if "=" not in kv:
+            raise ConfigError(f"expected key=value, got {kv!r}")
+        k, v = kv.split("=", 1)
+        out[k] = yaml.safe_load(v) if v else ""
+    return out
