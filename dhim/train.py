@@ -175,6 +175,9 @@ class DhimRunner(OnPolicyRunner):
                 parts.append(f"level {ep['terrain_level']:.2f}")
             if "est_total" in loss_dict:
                 parts.append(f"est {loss_dict['est_total']:.3f}")
+            if "jumps" in ep:
+                parts.append(f"jumps {ep['jumps']:.1f}")
+            parts.append(f"lr {self.alg.learning_rate:.1e}")
             parts.append(f"ETA {datetime.timedelta(seconds=int(eta))}")
             print(" | ".join(parts), flush=True)
 

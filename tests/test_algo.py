@@ -166,11 +166,44 @@ def test_update_returns_ppo_and_estimator_terms(variant):
     fill(alg, 1)
     losses = alg.update()
     branches = EstimatorCfg(variant=variant).branches
-    expected = {"value", "surrogate", "entropy", "est_reg", "est_total", "mse_vx", "mse_vy", "mse_vz", "mse_h"}
+    expected = {"value", "surrogate", "entropy", "est_reg", "est_total", "mse_vx", "mse_vy", "mse_vz", "mse_h",
+                "kl_before_ppo", "kl_ppo", "kl_estimator"}
     expected |= {f"est_nce_{b}" for b in branches} | {f"est_valid_{b}" for b in branches}
     assert set(losses) == expected
     assert all(isinstance(v, float) and v == v for v in losses.values())
     assert alg.storage.step == 0  # PPO cleared the storage after the estimator used it
+
+
+def _record_schedule_kls(alg: DHPPO) -> list[float]:
+    """The KLs PPO's adaptive schedule computes, minibatch by minibatch (a recording wrapper
+    around the actor's own KL method; nothing is replaced)."""
+    seen: list[float] = []
+    own = alg.actor.get_kl_divergence
+
+    def recording(old, new):
+        kl = own(old, new)
+        seen.append(float(kl.mean()))
+        return kl
+
+    alg.actor.get_kl_divergence = recording
+    return seen
+
+
+def test_ppo_first_minibatch_sees_the_policy_that_acted():
+    """Right before PPO's first minibatch the stored action distribution is the current
+    policy's (KL 0): the estimator, which moves the actor's inputs z_t, trains after PPO."""
+    alg = build("dual")
+    for it in range(3):
+        fill(alg, 10 + it)
+        seen = _record_schedule_kls(alg)
+        losses = alg.update()
+        del alg.actor.get_kl_divergence
+        assert len(seen) == 5 * 4  # one per PPO minibatch
+        assert seen[0] < 1e-6, seen[0]
+        assert losses["kl_before_ppo"] < 1e-6
+        assert losses["kl_ppo"] > 0.0
+        # the estimator's own update moves the policy (measured, logged), after PPO
+        assert losses["kl_estimator"] > 1e-6
 
 
 def test_estimator_mse_falls_over_updates_on_the_synthetic_rollout():

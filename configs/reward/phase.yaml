@@ -1,23 +1,28 @@
 # The Phase-Adaptive Gated Reward (paper Sec. II-C). Fields of dhim.envs.config.RewardCfg.
-# R = R_global + w_takeoff R_takeoff + w_flight R_flight + w_land R_land, with
+# R = R_global + w_takeoff R_takeoff + w_flight (R_flight + R_apex) + w_land R_land, with
 # G = 1[h <= h_thr], I_up = 1[v_z > v_thr], I_down = 1[v_z < -v_thr],
-# v_thr = alpha sqrt(2 g_moon (h_cmd - h_stance)).
+# v_thr = alpha sqrt(2 g_moon (h_cmd - h_stance)); w_takeoff = G I_up, w_flight = 1 - G, w_land = G I_down.
+# The paper gives the formulas, not the weights. Ours are chosen so that pronking at h_cmd is the
+# best-paid behaviour, shown on scripted behaviours through the real env
+# (python scripts/reward_check.py; tests/test_reward_behaviours.py): stand ~50/s, pronk ~100/s.
 gated: true
 g_moon_mps2: 1.62
 h_stance_m: 0.28
 h_thr_m: 0.36
 alpha: 0.5
-w_v: 1.0            # velocity tracking exp(-k_v (v_x - v_x_cmd)^2)
+w_v: 1.0            # velocity tracking exp(-k_v (v_x - v_x_cmd)^2): at most 50 per second, the ceiling of any ground-bound behaviour
 k_v: 4.0
 w_r: 1.0            # regularization: R_reg = c_torque |tau|^2 + c_action_rate |a_t - a_t-1|^2 + c_joint_vel |qdot|^2
 c_torque: 1.0e-4
 c_action_rate: 0.01
 c_joint_vel: 0.0
-w_peak: 10.0        # R_peak = 1[|max h - h_cmd| <= delta_h], once per jump; the paper gives no weight: 10 makes a
-                    # hit jump outweigh its landing penalty (-v_z^2 over a few steps), else standing wins
+w_peak: 10.0        # R_peak = 1[|max h - h_cmd| <= delta_h], once per jump (paid when back near the ground)
 delta_h_m: 0.04
+w_apex: 2.0         # ours, dense beside R_peak: w_apex exp(-((apex - h_cmd)/apex_sigma)^2) at every flight step,
+apex_sigma_m: 0.1   # apex = the flight's predicted apex (ballistic on the way up); a ~1 s flight at h_cmd earns ~100
 k_z: 4.0            # R_takeoff = exp(-k_z (v_z - v_thr)^2)
-w_f: 1.0            # R_flight = -w_f (roll^2 + pitch^2)
+w_f: 4.0            # R_flight = -w_f (roll^2 + pitch^2): 4, so that rearing up (CoM above h_thr at pitch ~1 rad)
+                    # costs more than the apex term pays, and a landing inside the 0.25 rad tolerance is worth it
 w_h: 1.0            # R_land = -v_z^2 - w_h max_i h_foot,i
 takeoff_scale: 1.0
 flight_scale: 1.0

@@ -60,7 +60,8 @@ spawn:
   xy_noise_m: 0.5
   random_yaw: true
   joint_noise_rad: 0.05
-  height_offset_m: 0.01
+  height_offset_m: 0.01          # above the highest ground under the CoM and the four feet
+  air_fraction: 0.25            # episodes that start at the apex of a jump to h_cmd (training only)
 
 landing:
   min_air_steps: 5

@@ -7,12 +7,22 @@ What it changes relative to rsl-rl's PPO:
 
 - ``self.optimizer`` (PPO's) is rebuilt without the estimator's parameters, which get their
   own Adam (``self.estimator_optimizer``, lr ``estimator.learning_rate``, not KL-adapted).
-- ``update()`` first trains the estimator on the rollout still in storage (PPO's update clears
-  it), for ``estimator.num_epochs`` × ``estimator.num_mini_batches`` minibatches, then runs
-  PPO's update. PPO's minibatches therefore see z from the updated estimator — the policy PPO
-  constrains is the one that will act next (estimator + MLP). Estimator ``.grad`` are set to
-  None before PPO runs, so PPO's gradient clipping over ``actor.parameters()`` and its
-  multi-GPU reduction skip them.
+- ``update()`` runs PPO's update first, on the policy that collected the rollout (estimator +
+  MLP exactly as they acted), then trains the estimator on the same rollout (PPO's
+  ``storage.clear()`` only rewinds the write cursor; the tensors stay until the next rollout).
+  Why this order: the actor reads z_t, so an estimator step changes the policy. Trained first,
+  it moved the policy by KL 0.057 (measured) before PPO's first minibatch, so the adaptive
+  schedule saw KL > 2 × desired_kl in every minibatch, read the estimator's change as its own
+  and pinned the learning rate at rsl-rl's floor (1e-5). Trained after, the stored action
+  distribution is exactly the current policy's at PPO's first minibatch (KL 0), and the KL the
+  schedule sees is PPO's own change. The estimator's step then moves the next rollout's
+  policy, as rsl-rl's observation normalizer update (at the end of PPO's update) already
+  does; the next rollout records its distribution afresh, so PPO's ratio stays exact.
+  Estimator ``.grad`` are set to None after its update, so PPO's gradient clipping over
+  ``actor.parameters()`` and its multi-GPU reduction never see them.
+- Logged KLs (``Loss/kl_*``, mean over the rollout): ``kl_before_ppo`` (stored vs current
+  policy right before PPO's first minibatch: 0 by construction), ``kl_ppo`` (the change PPO's
+  update made) and ``kl_estimator`` (the change the estimator's update made to the actions).
 - The returned loss dict adds ``est_reg``, ``est_nce_short`` / ``est_nce_long`` (the branches
   present), ``est_total``, ``est_valid_short`` / ``est_valid_long`` (fraction of samples whose
   future frame lies in the rollout and the episode), and ``mse_vx``, ``mse_vy``, ``mse_vz``,
@@ -136,17 +146,40 @@ class DHPPO(PPO):
 
     # --- training -------------------------------------------------------------------------------
     def update(self) -> dict[str, float]:
-        """Train the estimator on the rollout, then PPO (which clears the storage)."""
-        est_stats = self.update_estimator() if self.estimator is not None else {}
+        """PPO on the policy that collected the rollout, then the estimator (see the module doc)."""
+        if self.estimator is None:
+            return super().update()
+        data = self._rollout_tensors()  # views: PPO's clear() leaves the rollout's tensors in place
+        kl_stats = {"kl_before_ppo": self._policy_kl(data)}
         loss_dict = super().update()
-        loss_dict.update(est_stats)
+        kl_stats["kl_ppo"] = self._policy_kl(data)
+        after_ppo = self._distribution_params(data)
+        loss_dict.update(self.update_estimator(data))
+        kl_stats["kl_estimator"] = self._policy_kl(data, after_ppo)
+        loss_dict.update({k: v.item() for k, v in kl_stats.items()})
         return loss_dict
+
+    def _distribution_params(self, data: dict) -> tuple[torch.Tensor, ...]:
+        """The current policy's action distribution parameters on the rollout's observations."""
+        actor = self._raw_actor
+        with torch.no_grad():
+            actor.distribution.update(actor.mlp(actor.get_latent(data["obs"])))  # no sampling
+            return tuple(p.detach().clone() for p in actor.output_distribution_params)
+
+    def _policy_kl(self, data: dict, old: tuple[torch.Tensor, ...] | None = None) -> torch.Tensor:
+        """Mean KL(old || current policy) over the rollout (0-d tensor; ``old``: the stored
+        distribution the rollout was collected with)."""
+        old = data["old_dist"] if old is None else old
+        with torch.no_grad():
+            return self._raw_actor.distribution.kl_divergence(old, self._distribution_params(data)).mean()
 
     def _rollout_tensors(self) -> dict[str, torch.Tensor]:
         """Flat [T·N, ·] views of what the estimator needs, plus per-branch future masks."""
         st, cfg, actor = self.storage, self.estimator_cfg, self._raw_actor
         obs = st.observations
         out = {
+            "obs": obs.flatten(0, 1),
+            "old_dist": tuple(p.flatten(0, 1) for p in st.distribution_params),
             "short": obs[actor.short_hist_group].flatten(0, 1),
             "long": obs[actor.long_hist_group].flatten(0, 1),
             "target": obs[cfg.target_group].flatten(0, 1),
@@ -156,14 +189,15 @@ class DHPPO(PPO):
             out[f"valid_{branch}"] = L.future_mask(st.dones, cfg.delta(branch)).flatten()
         return out
 
-    def update_estimator(self) -> dict[str, float]:
-        """L_DH minimization on the rollout in storage with the estimator's own optimizer.
+    def update_estimator(self, data: dict | None = None) -> dict[str, float]:
+        """L_DH minimization on the rollout (``data``: ``_rollout_tensors()``, taken before
+        PPO's update; default: the storage now) with the estimator's own optimizer.
 
         Returns the mean losses over its minibatches and the pre-update estimate MSEs.
         """
         assert self.estimator is not None and self.estimator_optimizer is not None
         cfg, st, est = self.estimator_cfg, self.storage, self.estimator
-        data = self._rollout_tensors()
+        data = self._rollout_tensors() if data is None else data
         num_envs = st.num_envs
         batch_size = st.num_transitions_per_env * num_envs
         mini_batch_size = batch_size // cfg.num_mini_batches
@@ -203,7 +237,7 @@ class DHPPO(PPO):
                 for key, term in terms.items():
                     sums[key] += out[term].detach()
                 num_updates += 1
-        # PPO clips and reduces over all actor parameters: estimator grads must not be there.
+        # PPO clips and reduces over all actor parameters: estimator grads must not linger.
         self.estimator_optimizer.zero_grad(set_to_none=True)
         # Frame statistics: once per update over the whole rollout, as rsl-rl's normalizers.
         if est.training:

@@ -84,8 +84,12 @@ class RewardCfg:
     c_joint_vel: float = 0.0
     w_peak: float = 10.0  #: weight of the one-time R_peak indicator (the paper gives none; see configs/reward)
     delta_h_m: float = 0.04
+    #: dense shaping beside R_peak (ours; the paper leaves room): w_apex exp(-((apex - h_cmd)/sigma)^2)
+    #: at every flight step (gated by w_flight), apex = the flight's predicted apex height
+    w_apex: float = 2.0
+    apex_sigma_m: float = 0.1
     k_z: float = 4.0
-    w_f: float = 1.0
+    w_f: float = 4.0
     w_h: float = 1.0
     takeoff_scale: float = 1.0
     flight_scale: float = 1.0
@@ -97,6 +101,8 @@ class RewardCfg:
             raise ConfigError(f"{path}: h_thr_m and h_stance_m must be > 0")
         if self.delta_h_m < 0 or self.k_v < 0 or self.k_z < 0:
             raise ConfigError(f"{path}: delta_h_m, k_v and k_z must be >= 0")
+        if self.apex_sigma_m <= 0:
+            raise ConfigError(f"{path}.apex_sigma_m must be > 0, got {self.apex_sigma_m}")
 
 
 @dataclass
@@ -166,10 +172,24 @@ class DomainRandCfg:
 
 @dataclass
 class SpawnCfg:
+    """Where an episode starts. The stance pose is dropped from ``height_offset_m`` above the
+    highest terrain under its CoM and its four feet (so no foot starts inside a bump). A share
+    ``air_fraction`` of the episodes starts in the air instead, at the apex of a jump to h_cmd
+    with the commanded forward speed (reference-state initialisation: from the first
+    iteration on, the policy meets flights and landings, which it would otherwise have to
+    discover from standing). Evaluation always starts on the ground."""
+
     xy_noise_m: float = 0.5  #: uniform offset from the patch origin
     random_yaw: bool = True
     joint_noise_rad: float = 0.05
-    height_offset_m: float = 0.01  #: dropped from this far above the stance height
+    height_offset_m: float = 0.01  #: dropped from this far above the highest ground under the footprint
+    air_fraction: float = 0.0
+
+    def validate(self, path: str) -> None:
+        if not 0.0 <= self.air_fraction <= 1.0:
+            raise ConfigError(f"{path}.air_fraction must be in [0, 1], got {self.air_fraction}")
+        if self.height_offset_m < 0 or self.xy_noise_m < 0 or self.joint_noise_rad < 0:
+            raise ConfigError(f"{path}: height_offset_m, xy_noise_m and joint_noise_rad must be >= 0")
 
 
 @dataclass

@@ -25,7 +25,7 @@ from dhim.sim.simulator import Simulator
 from dhim.terrain import TerrainCurriculum, generate_terrain
 
 #: reward terms whose per-episode sums are logged (rate per second of episode)
-REWARD_TERMS = ("velocity", "regularization", "peak", "takeoff", "flight", "land", "termination")
+REWARD_TERMS = ("velocity", "regularization", "peak", "apex", "takeoff", "flight", "land", "termination")
 #: layout of o_t (45)
 OBS_SLICES = {"command": (0, 3), "ang_vel": (3, 6), "gravity": (6, 9), "joint_pos": (9, 21),
               "joint_vel": (21, 33), "last_action": (33, 45)}
@@ -70,6 +70,8 @@ class LunarPronkEnv(VecEnv):
         self._bad_lut = s.contact_lookup(bad_geoms)
         self._foot_lut = s.contact_lookup(s.foot_geoms)
         self.foot_radius = float(s.mjm.geom_size[s.foot_geoms[0], 0])
+        # the feet's xy offsets from the base in the stance keyframe (yaw 0): spawn clearance
+        self._stance_feet_xy = (s.geom_xpos[0, self.foot_geoms, :2] - s.qpos[0, :2]).clone()
         k = cfg.obs.scan_points
         ax = (torch.arange(k, device=dev, dtype=torch.float32) - (k - 1) / 2) * cfg.obs.scan_spacing_m
         gx, gy = torch.meshgrid(ax, ax, indexing="ij")
@@ -97,6 +99,9 @@ class LunarPronkEnv(VecEnv):
         self.prev_w_land = z(n)
         # jump bookkeeping
         self.in_flight = z(n, dtype=torch.bool)
+        #: the episode began in the air (spawn.air_fraction) and this is still that first flight:
+        #: not a jump of the policy's, so neither counted nor paid R_peak (its landing counts)
+        self.spawn_flight = z(n, dtype=torch.bool)
         self.jumped = z(n, dtype=torch.bool)
         self.apex_h = z(n)
         self.jump_count = z(n)
@@ -219,6 +224,8 @@ class LunarPronkEnv(VecEnv):
     def _update_jumps(self):
         self.in_flight, self.apex_h, jump_ended = R.jump_tracker_step(
             self.in_flight, self.apex_h, self.com_height, self.cfg.reward.h_thr_m)
+        jump_ended = jump_ended & ~self.spawn_flight
+        self.spawn_flight = self.spawn_flight & self.in_flight
         self.jump_count = self.jump_count + jump_ended.float()
         self.apex_err_sum = self.apex_err_sum + torch.where(jump_ended, (self.apex_h - self.h_cmd).abs(), torch.zeros_like(self.apex_h))
 
@@ -257,6 +264,9 @@ class LunarPronkEnv(VecEnv):
                 self.sim.actuator_force, self.actions, self.last_actions, self.joint_vel,
                 rc.c_torque, rc.c_action_rate, rc.c_joint_vel),
             "peak": rc.w_peak * R.peak_bonus(self.apex_h, self.h_cmd, rc.delta_h_m, jump_ended),
+            "apex": rc.w_apex * w_flight * R.apex_tracking(
+                R.predicted_apex(self.com_height, self.v_z, self.in_flight, self.apex_h, self.gravity_mps2),
+                self.h_cmd, rc.apex_sigma_m),
             "takeoff": rc.takeoff_scale * w_takeoff * R.takeoff_reward(self.v_z, v_thr, rc.k_z),
             "flight": rc.flight_scale * w_flight * R.flight_reward(self.roll, self.pitch, rc.w_f),
             "land": rc.land_scale * w_land * R.landing_reward(self.v_z, self.foot_heights.clamp(min=0.0), rc.w_h),
@@ -381,18 +391,26 @@ class LunarPronkEnv(VecEnv):
             self.friction = torch.where(mask, mu, self.friction)
             fr = self.sim.geom_friction
             fr[:, self.foot_geoms, 0] = self.friction.unsqueeze(-1)
-        # spawn pose
+        # spawn pose: above the highest ground under the CoM and the feet; some in the air
         sc = cfg.spawn
         origin = self.curriculum.env_origins() if self.curriculum is not None else torch.zeros(n, 3, device=dev)
         xy = origin[:, :2] + self._rand(-sc.xy_noise_m, sc.xy_noise_m, n, 2)
         yaw = self._rand(-math.pi, math.pi, n) if sc.random_yaw else torch.zeros(n, device=dev)
-        ground = self.sim.heights.height_at(xy)
+        c, s_ = torch.cos(yaw).unsqueeze(-1), torch.sin(yaw).unsqueeze(-1)
+        fx, fy = self._stance_feet_xy[:, 0], self._stance_feet_xy[:, 1]
+        feet_xy = xy.unsqueeze(1) + torch.stack([c * fx - s_ * fy, s_ * fx + c * fy], -1)  # (n, 4, 2)
+        ground = torch.maximum(self.sim.heights.height_at(xy), self.sim.heights.height_at(feet_xy).amax(-1))
+        air = self._rand(0.0, 1.0, n) < sc.air_fraction
+        lift = torch.where(air, (self.h_cmd - cfg.reward.h_stance_m).clamp(min=0.0), torch.zeros_like(ground))
         qpos = self.sim.stance_qpos_t.expand(n, -1).clone()
         qpos[:, 0:2] = xy
-        qpos[:, 2] = ground + self.sim.stance_qpos_t[2] + sc.height_offset_m
+        qpos[:, 2] = ground + self.sim.stance_qpos_t[2] + sc.height_offset_m + lift
         qpos[:, 3:7] = yaw_quat(yaw)
         qpos[:, 7:19] = self.default_q + self._rand(-sc.joint_noise_rad, sc.joint_noise_rad, n, 12)
         qvel = torch.zeros_like(self.sim.qvel)
+        vx_air = torch.where(air, self.vx_cmd, torch.zeros_like(self.vx_cmd))  # at the apex: forward speed only
+        qvel[:, 0] = vx_air * c.squeeze(-1)
+        qvel[:, 1] = vx_air * s_.squeeze(-1)
         self.sim.reset_worlds(mask, qpos, qvel, ctrl=qpos[:, 7:19])
         # bookkeeping
         zero = torch.zeros(n, device=dev)
@@ -406,6 +424,7 @@ class LunarPronkEnv(VecEnv):
                      "prev_w_takeoff", "prev_w_land", "touchdown_roll", "touchdown_pitch"):
             setattr(self, name, torch.where(mask, zero, getattr(self, name)))
         self.in_flight = self.in_flight & ~mask
+        self.spawn_flight = torch.where(mask, air, self.spawn_flight)
         self.jumped = self.jumped & ~mask
         self.air_steps = torch.where(mask, torch.zeros_like(self.air_steps), self.air_steps)
         for k in self.episode_sums:

@@ -50,6 +50,20 @@ def peak_bonus(apex_h: torch.Tensor, h_cmd: torch.Tensor, delta_h: float, jump_e
     return hit * jump_ended.float()
 
 
+def predicted_apex(h: torch.Tensor, v_z: torch.Tensor, in_flight: torch.Tensor, apex_so_far: torch.Tensor,
+                   g: torch.Tensor) -> torch.Tensor:
+    """The apex height of the current flight, known from the first airborne step: the ballistic
+    apex h + max(v_z, 0)^2 / (2 g) (g: this world's gravity), and on the way down the highest h
+    seen in this flight. Not in flight: the ballistic apex of the current state."""
+    ballistic = h + v_z.clamp(min=0.0).square() / (2.0 * g)
+    return torch.where(in_flight, torch.maximum(apex_so_far, ballistic), ballistic)
+
+
+def apex_tracking(apex: torch.Tensor, h_cmd: torch.Tensor, sigma: float) -> torch.Tensor:
+    """exp(-((apex - h_cmd) / sigma)^2): the dense companion of the one-time R_peak indicator."""
+    return torch.exp(-((apex - h_cmd) / sigma).square())
+
+
 def takeoff_reward(v_z: torch.Tensor, v_thr: torch.Tensor, k_z: float) -> torch.Tensor:
     """R_takeoff = exp(-k_z (v_z - v_thr)^2)."""
     return torch.exp(-k_z * (v_z - v_thr).square())

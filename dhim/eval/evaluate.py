@@ -44,7 +44,7 @@ def _terrain_types_of(path: str, spec: EvalSpec) -> tuple[list[str], int]:
     if t.kind == "plane":
         present = ["plane"]
     else:
-        present = sorted({TERRAIN_TYPES[i] for i in column_types(t)}, key=TERRAIN_TYPES.index)
+        present = sorted({TERRAIN_TYPES[i] for i in column_types(t.proportions, t.num_cols)}, key=TERRAIN_TYPES.index)
     types = [x for x in (spec.types or present) if x in present]
     if not types:
         raise ValueError(f"none of the asked terrain types {spec.types} is in the terrain ({present})")

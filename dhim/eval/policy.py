@@ -84,6 +84,8 @@ def load_policy(path: str, device: str = "auto", num_envs: int = 1, terrain: str
         if not p.is_file():
             raise ValueError(f"unknown sim2real {sim2real!r}")
         env_cfg = dataclasses.replace(env_cfg, sim2real=from_dict(Sim2RealCfg, OmegaConf.to_container(OmegaConf.load(p)), "sim2real"))
+    # evaluation and replay start every episode on the ground (training may start some in the air)
+    env_cfg = dataclasses.replace(env_cfg, spawn=dataclasses.replace(env_cfg.spawn, air_fraction=0.0))
     if env_cfg_edit is not None:
         env_cfg = env_cfg_edit(env_cfg)
     env = LunarPronkEnv(env_cfg, device=dev, episode_extras="accumulate")

@@ -14,7 +14,12 @@ from dhim.sim.model import HeightField
 
 class HeightQuery:
     """``height_at(xy)``: terrain height [m] at world points ``xy`` (..., 2). Outside the
-    heightfield the edge value is used; with no heightfield (a plane at z = 0) it is 0."""
+    heightfield the edge value is used; with no heightfield (a plane at z = 0) it is 0.
+
+    Any input is safe: a non-finite coordinate (a world whose state went NaN, reset a few
+    lines later by the env) reads the height at the heightfield's first vertex instead of
+    turning into an out-of-range index (NaN.long() is INT64_MIN: an IndexError on the CPU, a
+    device-side assert that kills the whole process on CUDA)."""
 
     def __init__(self, terrain: HeightField | None, device: str):
         self.device = device
@@ -30,8 +35,8 @@ class HeightQuery:
     def height_at(self, xy: torch.Tensor) -> torch.Tensor:
         if self.h is None:
             return torch.zeros(xy.shape[:-1], dtype=xy.dtype, device=xy.device)
-        u = ((xy[..., 0] - self.x0) / self.cell).clamp(0.0, self.nx - 1.0)
-        v = ((xy[..., 1] - self.y0) / self.cell).clamp(0.0, self.ny - 1.0)
+        u = torch.nan_to_num((xy[..., 0] - self.x0) / self.cell, nan=0.0).clamp(0.0, self.nx - 1.0)
+        v = torch.nan_to_num((xy[..., 1] - self.y0) / self.cell, nan=0.0).clamp(0.0, self.ny - 1.0)
         i = u.floor().long().clamp(max=self.nx - 2)
         j = v.floor().long().clamp(max=self.ny - 2)
         fu = u - i
