@@ -171,7 +171,8 @@ class DHPPO(PPO):
         distribution the rollout was collected with)."""
         old = data["old_dist"] if old is None else old
         with torch.no_grad():
-            return self._raw_actor.distribution.kl_divergence(old, self._distribution_params(data)).mean()
+            actor = self._raw_actor  # through the class: the instance attribute may be a test recorder
+            return type(actor).get_kl_divergence(actor, old, self._distribution_params(data)).mean()
 
     def _rollout_tensors(self) -> dict[str, torch.Tensor]:
         """Flat [T·N, ·] views of what the estimator needs, plus per-branch future masks."""
