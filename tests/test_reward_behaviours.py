@@ -1,0 +1,61 @@
+"""The reward pays most for pronking at h_cmd: scripted behaviours through the real env
+(CPU physics, the env's own reward), per second of episode, under the default config and
+the no_phase ablation. A formula can be exact and still pay for the wrong behaviour; this is
+the check that it does not (the measured failure: shuffling at v_cmd out-earned jumping)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+
+from dhim.config import build_env_cfg, compose
+from dhim.envs import rewards as R
+from dhim.eval.scripted import run_behaviours
+
+
+@pytest.fixture(scope="module")
+def default_results():
+    cfg = build_env_cfg(compose(["device=cpu", "terrain=plane"]), num_envs=8)
+    return run_behaviours(cfg, worlds_per_behaviour=2, seconds=10.0)
+
+
+def test_pronk_is_the_best_paid_behaviour(default_results):
+    r = default_results
+    pronk = r["pronk"]
+    # the scripted pronk really pronks near h_cmd and survives
+    assert pronk["jumps"] >= 5 and pronk["survived_s"] == pytest.approx(10.0)
+    assert pronk["apex_err_m"] < 0.08 and pronk["landing_success"] >= 0.8
+    for other in ("stand", "shuffle", "bob"):
+        assert r[other]["jumps"] == 0
+        # a clear margin: at least 1.5x the best ground-bound behaviour
+        assert pronk["return_per_s"] > 1.5 * r[other]["return_per_s"], (other, r[other], pronk)
+    # no ground-bound behaviour can beat velocity tracking's ceiling w_v per step (50/s)
+    assert max(r[b]["return_per_s"] for b in ("stand", "shuffle", "bob")) <= 50.0 + 1e-3
+    assert pronk["rew_apex"] > 0.5 * pronk["return_per_s"]  # what pays is the flight at h_cmd
+
+
+def test_no_phase_is_the_same_terms_without_gates():
+    phase = build_env_cfg(compose(["device=cpu", "terrain=plane"]), num_envs=2).reward
+    nop = build_env_cfg(compose(["device=cpu", "terrain=plane", "reward=no_phase"]), num_envs=2).reward
+    assert phase.gated and not nop.gated
+    assert {k: v for k, v in vars(phase).items() if k != "gated"} == {k: v for k, v in vars(nop).items() if k != "gated"}
+    cfg = build_env_cfg(compose(["device=cpu", "terrain=plane", "reward=no_phase"]), num_envs=4)
+    r = run_behaviours(cfg, worlds_per_behaviour=2, seconds=2.0, behaviours=("stand", "pronk"))
+    # ungated: standing still earns the takeoff term exp(-k_z v_thr^2) at every step
+    v_thr = 0.5 * math.sqrt(2 * 1.62 * (0.575 - 0.28))
+    assert r["stand"]["rew_takeoff"] == pytest.approx(math.exp(-4.0 * v_thr ** 2) * 50.0, rel=0.05)
+    assert r["pronk"]["return_per_s"] > r["stand"]["return_per_s"]
+
+
+def test_predicted_apex_and_apex_tracking_by_hand():
+    t = torch.tensor
+    # on the way up: h + v^2 / (2 g), with the world's own gravity
+    apex = R.predicted_apex(t([0.40, 0.40]), t([0.81, 0.81]), t([True, True]), t([0.40, 0.40]), t([1.62, 0.81]))
+    assert apex.tolist() == pytest.approx([0.40 + 0.81 ** 2 / 3.24, 0.40 + 0.81 ** 2 / 1.62])
+    # on the way down: the highest point of this flight
+    assert R.predicted_apex(t([0.45]), t([-0.5]), t([True]), t([0.58]), t([1.62])).item() == pytest.approx(0.58)
+    # not in flight: only the ballistic part (no memory of an earlier jump)
+    assert R.predicted_apex(t([0.30]), t([-0.1]), t([False]), t([0.60]), t([1.62])).item() == pytest.approx(0.30)
+    assert R.apex_tracking(t([0.65]), t([0.55]), 0.1).item() == pytest.approx(math.exp(-1.0))
