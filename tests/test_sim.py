@@ -201,3 +201,47 @@ def test_generated_terrain_reads_back_through_the_simulator():
     # spawn points sit on the surface
     o = torch.tensor(tm.patch_origins.reshape(-1, 3))
     assert torch.allclose(sim.ray_heights(o[:, :2])[0], o[:, 2], atol=2e-4)
+
+
+@pytest.mark.parametrize("device", [
+    "cpu",
+    pytest.param("cuda", marks=pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device")),
+])
+def test_two_simulators_in_one_process_step_as_if_alone(device):
+    """Multirun jobs and evaluation during training build several simulators in one process:
+    stepping two of them alternately (different nworld) gives each the trajectory it has alone,
+    and building them leaves torch's current stream as it was."""
+    if device == "cuda":
+        before = torch.cuda.current_stream().cuda_stream
+    sims = [Simulator(SimCfg(), nworld=n, device=device) for n in (3, 5)]
+    if device == "cuda":
+        assert torch.cuda.current_stream().cuda_stream == before
+    steps = 12
+    ctrls = []
+    for i, s in enumerate(sims):
+        g = torch.Generator().manual_seed(i)
+        ctrls.append([(s.stance_ctrl_t.cpu() + 0.3 * torch.randn(s.nworld, 12, generator=g)).to(s.device)
+                      for _ in range(steps)])
+
+    def step(s, c, t):
+        s.step(c[t])
+        if t == steps // 2:  # a masked reset of world 0 mid-way (the kinematics graph)
+            mask = torch.zeros(s.nworld, dtype=torch.bool, device=s.device)
+            mask[0] = True
+            s.reset_worlds(mask, s.stance_qpos_t.expand(s.nworld, -1), torch.zeros_like(s.qvel))
+        return torch.cat([s.qpos, s.qvel, s.xpos.flatten(1)], -1).cpu()
+
+    alone = []
+    for s, c in zip(sims, ctrls):
+        alone.append(torch.stack([step(s, c, t) for t in range(steps)]))
+        s.reset_all()
+    together = [[], []]
+    for t in range(steps):
+        for k, (s, c) in enumerate(zip(sims, ctrls)):
+            together[k].append(step(s, c, t))
+    for k in range(2):
+        assert torch.isfinite(alone[k]).all()
+        assert (alone[k][-1, :, :3] - alone[k][0, :, :3]).abs().max() > 1e-4  # they did move
+        torch.testing.assert_close(torch.stack(together[k]), alone[k], rtol=0, atol=0)
+    if device == "cuda":
+        assert torch.cuda.current_stream().cuda_stream == before

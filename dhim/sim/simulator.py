@@ -9,6 +9,7 @@ return device tensors that the caller reads when it logs.
 
 from __future__ import annotations
 
+import contextlib
 import warnings
 
 import mujoco
@@ -69,6 +70,15 @@ class Simulator:
         wp.config.log_level = max(wp.config.log_level, wp.LOG_WARNING)  # no per-module load lines
         wp.init()
         self.wp_device = wp.get_device(self.device)
+        self._wp_stream = self._torch_stream = None
+        if self.wp_device.is_cuda:
+            # All warp work of this simulator runs on one stream, chosen here (warp's current
+            # stream of the device: the same one for every simulator on it); see _warp_scope.
+            # Torch's current stream is not changed: a second simulator, or tensors made
+            # before this one, are not affected.
+            self._wp_stream = self.wp_device.stream
+            self._torch_stream = wp.stream_to_torch(self._wp_stream)
+            self._ev_in, self._ev_out = torch.cuda.Event(), torch.cuda.Event()
         self.mjm = build_model(cfg, terrain, spec_hook)
         self.decimation = cfg.decimation
         self.dt = cfg.timestep_s * cfg.decimation  #: policy step [s]
@@ -76,18 +86,13 @@ class Simulator:
         nconmax, njmax = self._buffer_sizes()
         self.nconmax, self.njmax = nconmax, njmax
 
-        with wp.ScopedDevice(self.wp_device):
+        with self._warp_scope():
             batch = {"geom_friction": self.nworld} if cfg.randomize_friction else None
             self.m = mjw.put_model(self.mjm, batch_sizes=batch)
             self.m.opt.warn_overflow = 0  # we report overflows ourselves, per world, without printf spam
             self.d = mjw.make_data(self.mjm, nworld=self.nworld, nconmax=nconmax, njmax=njmax)
             g = np.tile(np.asarray(self.mjm.opt.gravity, dtype=np.float32), (self.nworld, 1))
             self.m.opt.gravity = wp.array(g, dtype=wp.vec3)  # per-world, allocated before any capture
-        self._stream = None
-        if self.device.startswith("cuda"):
-            # torch work runs on warp's stream, so graph launches and torch ops stay ordered
-            self._stream = wp.stream_to_torch(self.wp_device.stream)
-            torch.cuda.set_stream(self._stream)
         self._views()
         self.heights = HeightQuery(terrain, self.device)
         self._step_graph = None
@@ -95,6 +100,34 @@ class Simulator:
         self.reset_all()
 
     # ------------------------------------------------------------------ setup
+    @contextlib.contextmanager
+    def _warp_scope(self):
+        """Where every warp launch and allocation of this simulator happens.
+
+        CUDA: on the simulator's stream, made to wait for the torch work already queued on the
+        caller's current torch stream (which may have written the inputs: ctrl, reset states,
+        forces), and that torch stream made to wait for it on the way out (later torch ops
+        read the results through the zero-copy views). Two event waits, no host sync; warp's
+        and torch's current streams are as before afterwards. Graph capture begins and ends
+        inside the scope, so the waits are not captured. CPU: warp work is synchronous, only
+        the device is scoped."""
+        if self._wp_stream is None:
+            with wp.ScopedDevice(self.wp_device):
+                yield
+            return
+        caller = torch.cuda.current_stream(self.device)
+        same = caller.cuda_stream == self._torch_stream.cuda_stream
+        if not same:
+            self._ev_in.record(caller)
+            self._torch_stream.wait_event(self._ev_in)
+        try:
+            with wp.ScopedStream(self._wp_stream, sync_enter=False):
+                yield
+        finally:
+            if not same:
+                self._ev_out.record(self._torch_stream)
+                caller.wait_event(self._ev_out)
+
     def _ids(self) -> None:
         m = self.mjm
         name = lambda t, i: mujoco.mj_id2name(m, t, i)  # noqa: E731
@@ -182,7 +215,7 @@ class Simulator:
     def _launch(self, which: str) -> None:
         fn = self._physics if which == "step" else self._kinematics
         attr = "_step_graph" if which == "step" else "_kin_graph"
-        with wp.ScopedDevice(self.wp_device):
+        with self._warp_scope():
             if not self.cfg.use_graph:
                 fn()
                 return
@@ -318,19 +351,21 @@ class Simulator:
         pnt = torch.cat([xy, torch.full_like(xy[..., :1], z_from)], -1).float().contiguous()
         vec = torch.zeros_like(pnt)
         vec[..., 2] = -1.0
-        with wp.ScopedDevice(self.wp_device):
-            pnt_w = wp.from_torch(pnt, dtype=wp.vec3)
-            vec_w = wp.from_torch(vec.contiguous(), dtype=wp.vec3)
-            dist = wp.zeros((self.nworld, nray), dtype=float)
-            geomid = wp.zeros((self.nworld, nray), dtype=int)
-            normal = wp.zeros((self.nworld, nray), dtype=wp.vec3)
-            group = vec6(*[1.0 if i == TERRAIN_GROUP else 0.0 for i in range(6)])  # terrain group only
-            excl = wp.full(nray, -1, dtype=int)
-            mjw.rays(self.m, self.d, pnt_w, vec_w, group, True, excl, dist, geomid, normal)
-        dist_t = wp.to_torch(dist)
-        hit = wp.to_torch(geomid) == self.terrain_geom
+        # outputs are torch tensors (allocated and freed in the caller's stream order), so no
+        # warp allocation outlives the scope while torch may still read it
+        dist_t = torch.zeros(self.nworld, nray, device=self.device)
+        geomid_t = torch.zeros(self.nworld, nray, dtype=torch.int32, device=self.device)
+        normal_t = torch.zeros(self.nworld, nray, 3, device=self.device)
+        excl_t = torch.full((nray,), -1, dtype=torch.int32, device=self.device)
+        group = vec6(*[1.0 if i == TERRAIN_GROUP else 0.0 for i in range(6)])  # terrain group only
+        with self._warp_scope():
+            mjw.rays(self.m, self.d, wp.from_torch(pnt, dtype=wp.vec3), wp.from_torch(vec, dtype=wp.vec3), group,
+                     True, wp.from_torch(excl_t), wp.from_torch(dist_t), wp.from_torch(geomid_t),
+                     wp.from_torch(normal_t, dtype=wp.vec3))
+        hit = geomid_t == self.terrain_geom
         return torch.where(hit, z_from - dist_t, torch.full_like(dist_t, float("nan")))
 
     def contact_counts(self) -> tuple[int, int]:
         """(contacts in the pool, max constraint rows of any world): reads the device."""
-        return int(self.d.nacon.numpy()[0]), int(self.d.nefc.numpy().max())
+        with self._warp_scope():  # .numpy() copies on the legacy stream, which waits for ours
+            return int(self.d.nacon.numpy()[0]), int(self.d.nefc.numpy().max())
