@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import math
+import warnings
 from pathlib import Path
 
 import torch
@@ -27,39 +28,109 @@ class EvalSpec:
     device: str = "auto"
     episode_length_s: float | None = None  #: shorter episodes for smoke tests (default: as trained, 20 s)
 
+    def validate(self) -> None:
+        """The checks that need no checkpoint; messages name the scripts/evaluate.py flag."""
+        if self.episodes < 1:
+            raise ValueError(f"--episodes must be >= 1, got {self.episodes}")
+        if not self.speeds:
+            raise ValueError("--speeds needs at least one speed")
+        bad = [v for v in self.speeds if not (math.isfinite(v) and v >= 0.0)]
+        if bad:
+            raise ValueError(f"--speeds must be finite and >= 0 m/s, got {bad}")
+        if self.types is not None:
+            if not self.types:
+                raise ValueError("--types needs at least one terrain type")
+            unknown = [t for t in self.types if t not in TERRAIN_TYPES]
+            if unknown:
+                raise ValueError(f"--types: unknown terrain type {', '.join(map(repr, unknown))} "
+                                 f"(types: {', '.join(TERRAIN_TYPES)})")
+        if self.levels is not None:
+            if not self.levels:
+                raise ValueError("--levels needs at least one difficulty row")
+            neg = [lv for lv in self.levels if lv < 0]
+            if neg:
+                raise ValueError(f"--levels must be >= 0, got {neg}")
+        if self.h_cmd_m is not None and not (math.isfinite(self.h_cmd_m) and self.h_cmd_m > 0.0):
+            raise ValueError(f"--h-cmd must be a height > 0 m, got {self.h_cmd_m}")
+        if self.episode_length_s is not None and not (math.isfinite(self.episode_length_s) and self.episode_length_s > 0.0):
+            raise ValueError(f"--episode-length-s must be > 0 s, got {self.episode_length_s}")
 
-def _terrain_types_of(path: str, spec: EvalSpec) -> tuple[list[str], int]:
-    """(types present, number of envs) without building a simulator."""
+
+@dataclasses.dataclass
+class EvalPlan:
+    """What ``evaluate_checkpoint`` runs for one checkpoint, known before any simulator exists."""
+
+    types: list[str]  #: terrain types evaluated (["plane"] on a plane)
+    num_rows: int | None  #: difficulty rows of the terrain (None: a plane)
+    num_envs: int  #: episodes x types x speeds, one world each
+
+
+def plan_evaluation(path: str, spec: EvalSpec) -> EvalPlan:
+    """Check ``spec`` against the checkpoint's terrain (or the ``--terrain`` preset) from its
+    config alone: a bad ``--types``, ``--levels``, ``--terrain`` or ``--sim2real`` fails here,
+    naming the flag, before a terrain is generated or a simulator is built."""
     from omegaconf import OmegaConf
 
+    from dhim.config import CONFIG_DIR
     from dhim.eval.policy import terrain_override
     from dhim.terrain.config import TerrainCfg
     from dhim.terrain.grid import column_types
     from dhim.train import find_checkpoint, load_checkpoint
     from dhim.utils.config import from_dict
 
+    spec.validate()
     ck = load_checkpoint(find_checkpoint(path))
-    tcfg = terrain_override(spec.terrain) or OmegaConf.to_container(OmegaConf.create(ck["config"]["terrain"]))
+    try:
+        preset = terrain_override(spec.terrain)
+    except ValueError as e:
+        raise ValueError(f"--terrain: {e}") from e
+    tcfg = preset or OmegaConf.to_container(OmegaConf.create(ck["config"]["terrain"]), resolve=True)
     t = from_dict(TerrainCfg, tcfg, "terrain")
+    t.validate("terrain")
+    if spec.sim2real is not None and not (CONFIG_DIR / "sim2real" / f"{spec.sim2real}.yaml").is_file():
+        options = sorted(q.stem for q in (CONFIG_DIR / "sim2real").glob("*.yaml"))
+        raise ValueError(f"--sim2real: unknown group {spec.sim2real!r} (options: {', '.join(options)}, trained)")
+    where = f"the terrain of {path}" if spec.terrain is None else f"terrain {spec.terrain!r}"
     if t.kind == "plane":
-        present = ["plane"]
+        present, rows = ["plane"], None
+        if spec.levels is not None:
+            raise ValueError(f"--levels: {where} is a plane, it has no difficulty rows")
     else:
-        present = sorted({TERRAIN_TYPES[i] for i in column_types(t)}, key=TERRAIN_TYPES.index)
-    types = [x for x in (spec.types or present) if x in present]
-    if not types:
-        raise ValueError(f"none of the asked terrain types {spec.types} is in the terrain ({present})")
-    return types, spec.episodes * len(types) * len(spec.speeds)
+        # the layout generate_terrain builds (TerrainMap.col_types), without building it
+        present = sorted({TERRAIN_TYPES[i] for i in column_types(t.proportions, t.num_cols)}, key=TERRAIN_TYPES.index)
+        rows = t.num_rows
+        bad = [lv for lv in spec.levels or () if not 0 <= lv < rows]
+        if bad:
+            raise ValueError(f"--levels {' '.join(map(str, bad))}: {where} has difficulty rows 0..{rows - 1}")
+    if spec.types is not None:
+        missing = [x for x in spec.types if x not in present]
+        if missing:
+            raise ValueError(f"--types {' '.join(missing)}: not in {where} (its types: {', '.join(present)})")
+    types = list(dict.fromkeys(spec.types)) if spec.types is not None else present
+    return EvalPlan(types=types, num_rows=rows, num_envs=spec.episodes * len(types) * len(spec.speeds))
+
+
+def spread_episodes(episode: torch.Tensor, cols: torch.Tensor, rows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(column, row) of each episode index of one (type, speed) cell: the type's columns cycle
+    fastest, then the rows, so any ``len(cols) * len(rows)`` consecutive episodes visit every
+    (column, row) pair once (indexing both by ``episode % len`` would pair column parity
+    with row parity when the counts share a factor)."""
+    nc = len(cols)
+    return cols[episode % nc], rows[(episode // nc) % len(rows)]
 
 
 def evaluate_checkpoint(path: str, spec: EvalSpec) -> dict:
     """Run the protocol; returns {"overall": summary, "cells": [(type, speed, summary)], ...}."""
-    types, n = _terrain_types_of(path, spec)
+    plan = plan_evaluation(path, spec)
+    types, n = plan.types, plan.num_envs
     h_mid = None
 
     def edit(env_cfg):
         nonlocal h_mid
         lo, hi = env_cfg.commands.h_cmd_range_m
         h_mid = spec.h_cmd_m if spec.h_cmd_m is not None else 0.5 * (lo + hi)
+        if not lo <= h_mid <= hi:
+            warnings.warn(f"--h-cmd {h_mid} m is outside the training range [{lo}, {hi}] m", stacklevel=3)
         if spec.episode_length_s is not None:
             env_cfg = dataclasses.replace(env_cfg, episode_length_s=float(spec.episode_length_s))
         return env_cfg
@@ -80,15 +151,14 @@ def evaluate_checkpoint(path: str, spec: EvalSpec) -> dict:
     cur = env.curriculum
     if cur is not None:
         cur.enabled = False
-        col_types = env.terrain_map.col_types
+        names = env.terrain_map.col_type_names()
+        assert set(types) <= set(names) and cur.num_rows == plan.num_rows, (types, names, plan)
         rows = list(spec.levels) if spec.levels is not None else list(range(cur.num_rows))
         rows_t = torch.tensor(rows, device=dev)
         for ti, name in enumerate(types):
-            cols = torch.tensor([c for c in range(len(col_types)) if TERRAIN_TYPES[col_types[c]] == name], device=dev)
+            cols = torch.tensor([c for c, t in enumerate(names) if t == name], device=dev)
             sel = type_of == ti
-            e = episode_of[sel]
-            cur.cols[sel] = cols[e % len(cols)]
-            cur.levels[sel] = rows_t[e % len(rows_t)]
+            cur.cols[sel], cur.levels[sel] = spread_episodes(episode_of[sel], cols, rows_t)
     metrics = EpisodeMetrics(n, dev)
     with torch.inference_mode():
         obs, _ = env.reset()
