@@ -36,7 +36,8 @@ def _parse_set(items: list[str]) -> dict:
     return out
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """The MATRIX command line (scripts/evaluate.py --matrix builds its argv for this parser)."""
     p = argparse.ArgumentParser(prog="matrix_eval", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--checkpoint", nargs="+", default=[], help="run dirs or model_*.pt files (Table II rows)")
     p.add_argument("--labels", nargs="+", help="row labels, one per checkpoint (default: the run's sim2real name)")
@@ -58,6 +59,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--quiet", action="store_true")
     p.add_argument("--tension-demo", action="store_true",
                    help="only measure the cable-tension fluctuation with scripted stand/hop motions (no policy)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = build_parser()
     args = p.parse_args(argv)
 
     if args.tension_demo:
