@@ -46,7 +46,7 @@ finish)
   collect
   l=$(latest); shift 2
   echo "evaluating $l"
-  timeout 300 python scripts/evaluate.py --checkpoint "$l" --labels ours --device cuda --out /tmp/eval "$@" 2>&1 \
+  timeout "${EVAL_TIMEOUT:-300}" python scripts/evaluate.py --checkpoint "$l" --labels ours --device cuda --out /tmp/eval "$@" 2>&1 \
       | grep -v '^ \|^)\|Model\|^(' | tail -n 60
   [ -f /tmp/eval/table1.md ] && cp /tmp/eval/table1.md /tmp/eval/table1.csv "$OUT/"
   ls -la "$OUT"
