@@ -10,9 +10,12 @@ the runtime gets wrong in applying actions (joint order, scale, PD law, decimati
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 
-PATTERNS = ("jump", "random")
+PATTERNS = ("jump", "random", "stand")
+LEVEL_HFIELD = "level_heightfield"  #: a terrain name of this comparison only: z = 0 as an 8 m x 8 m heightfield
 #: joint offsets [rad] per leg (hip, thigh, calf) of the open-loop jump: crouch, then push off
 _CROUCH = np.array([0.0, 0.4, -0.5])
 _EXTEND = np.array([0.0, -0.12, 0.21])
@@ -24,7 +27,8 @@ def open_loop_actions(steps: int, dt: float, action_scale: float, pattern: str =
 
     ``jump``: stand 0.3 s, crouch 0.2 s, extend 0.1 s (rear legs 1.6x), then the nominal pose:
     one take-off, a lunar flight of ~1 s and a landing within 2 s. ``random``: smoothed
-    Gaussian joint-target noise (first-order low-pass, ~0.15 rad std) on a standing robot."""
+    Gaussian joint-target noise (first-order low-pass, ~0.15 rad std) on a standing robot.
+    ``stand``: a = 0 (the robot settles on its feet from 1 cm above the ground)."""
     t = np.arange(steps) * dt
     a = np.zeros((steps, 12))
     if pattern == "jump":
@@ -36,7 +40,7 @@ def open_loop_actions(steps: int, dt: float, action_scale: float, pattern: str =
         for i in range(steps):
             x = 0.8 * x + 0.2 * rng.normal(0.0, 0.45, 12)
             a[i] = x
-    else:
+    elif pattern != "stand":
         raise ValueError(f"unknown pattern {pattern!r} (known: {', '.join(PATTERNS)})")
     return (a / action_scale).astype(np.float32)
 
@@ -53,7 +57,8 @@ def compare_open_loop(spec: dict | None = None, seconds: float = 2.0, pattern: s
     """Run ``pattern`` for ``seconds`` in both engines, compared at every policy step.
 
     ``spec``: a policy.json (its physics, control law, joint order); default: the default task
-    config. ``terrain``: a preset, None = the spec's training terrain. Start: the stance pose at
+    config. ``terrain``: a preset, None = the spec's training terrain, or ``"level_heightfield"``
+    (flat ground as a heightfield: isolates the engines' heightfield collision). Start: the stance pose at
     rest at the centre of patch (0, 0) (the origin on a plane), dropped from the spawn offset
     above the highest ground under it. Returns {"pattern", "terrain", "seconds", "windows":
     {"<w>s": {"base_z_m", "joint_rad", "attitude_deg", "base_xy_m"}} (max absolute divergence
@@ -69,7 +74,16 @@ def compare_open_loop(spec: dict | None = None, seconds: float = 2.0, pattern: s
     ctl = spec["control"]
     if list(spec["robot"]["joint_names"]) != list(JOINT_NAMES):
         raise ValueError("the warp Simulator's joint order (dhim.sim.model.JOINT_NAMES) differs from policy.json's")
-    mjm, tmap = build_mj_model(spec, terrain)
+    if terrain == LEVEL_HFIELD:  # level ground as a heightfield: the heightfield collision alone
+        h = np.zeros((81, 81), dtype=np.float32)
+        h[0, 0] = 0.05  # a span for MuJoCo's elevation scale, 5.6 m from the robot
+        tmap = SimpleNamespace(heights_m=h, cell_size_m=0.1, patch_origins=np.zeros((1, 1, 3), dtype=np.float32))
+        from dhim.sim.model import build_model
+
+        mjm = build_model(sim_cfg_for(spec), HeightField(h, 0.1, x0=-4.0, y0=-4.0))
+        mjm.opt.gravity[:] = spec["physics"]["gravity"]
+    else:
+        mjm, tmap = build_mj_model(spec, terrain)
     rt = MujocoRuntime(spec, mjm, terrain_map=tmap)
     rt.spawn(None)
     qpos0 = rt.d.qpos.copy()
@@ -78,13 +92,16 @@ def compare_open_loop(spec: dict | None = None, seconds: float = 2.0, pattern: s
 
     c_traj = np.zeros((steps + 1, mjm.nq))
     c_traj[0] = rt.d.qpos
+    c_con = np.zeros(steps, dtype=int)
     for i in range(steps):
         rt.apply_action(actions[i])
         rt.physics_step()
         c_traj[i + 1] = rt.d.qpos
+        c_con[i] = rt.d.ncon
 
     # MuJoCo-Warp, one world, the training simulator's policy step (graph, PD at every physics step)
-    hf = None if tmap is None else HeightField(tmap.heights_m, tmap.cell_size_m)
+    hf = None if tmap is None else HeightField(tmap.heights_m, tmap.cell_size_m,
+                                               *((-4.0, -4.0) if terrain == LEVEL_HFIELD else (0.0, 0.0)))
     sim = Simulator(sim_cfg_for(spec), nworld=1, terrain=hf, device="cpu")
     sim.gravity[0] = torch.tensor(spec["physics"]["gravity"], dtype=torch.float32)
     q = torch.as_tensor(qpos0, dtype=torch.float32).unsqueeze(0)
@@ -93,9 +110,11 @@ def compare_open_loop(spec: dict | None = None, seconds: float = 2.0, pattern: s
     w_traj[0] = sim.qpos[0].numpy()
     q_bar = torch.tensor(ctl["default_joint_pos"], dtype=torch.float32)
     acts = torch.as_tensor(actions).clamp(-ctl["clip_actions"], ctl["clip_actions"])
+    w_con = np.zeros(steps, dtype=int)
     for i in range(steps):
         sim.step((q_bar + ctl["action_scale"] * acts[i]).unsqueeze(0))
         w_traj[i + 1] = sim.qpos[0].numpy()
+        w_con[i] = int(sim.d.nacon.numpy()[0])  # contacts of the last physics step (one world)
 
     t = np.arange(steps + 1) * rt.dt
     dz = np.abs(w_traj[:, 2] - c_traj[:, 2])
@@ -109,6 +128,9 @@ def compare_open_loop(spec: dict | None = None, seconds: float = 2.0, pattern: s
         out["windows"][f"{w:g}s"] = {"base_z_m": float(dz[m].max()), "joint_rad": float(dq[m].max()),
                                      "attitude_deg": float(datt[m].max()), "base_xy_m": float(dxy[m].max())}
     out["apex_base_z_m"] = {"warp": float(w_traj[:, 2].max()), "c": float(c_traj[:, 2].max())}
+    out["final_base_z_m"] = {"warp": float(w_traj[-1, 2]), "c": float(c_traj[-1, 2])}
+    out["contacts"] = {"warp_max": int(w_con.max()), "c_max": int(c_con.max()),
+                       "steps_with_different_count": int((w_con != c_con).sum()), "steps": steps}
     out["finite"] = bool(np.isfinite(w_traj).all() and np.isfinite(c_traj).all())
     out["series"] = {"t": t, "base_z_warp": w_traj[:, 2], "base_z_c": c_traj[:, 2], "dz": dz, "dq": dq,
                      "datt_deg": datt}
