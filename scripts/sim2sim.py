@@ -36,7 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--episodes", type=int, default=1)
     p.add_argument("--seed", type=int, default=0, help="spawn draws (patch, xy offset, yaw, joint noise)")
     p.add_argument("--foot-friction", type=float, help="foot friction (default: the MJCF's); training randomizes it")
-    p.add_argument("--video", help="write an MP4 of the run (first episode(s), offscreen rendering)")
+    p.add_argument("--video", help="write an MP4 of the first episode (offscreen rendering)")
     p.add_argument("--viewer", action="store_true", help="open MuJoCo's passive viewer (real time)")
     p.add_argument("--out", help="write the metrics as JSON here")
     p.add_argument("--width", type=int, default=480)

@@ -428,7 +428,8 @@ def run_episodes(rt: MujocoRuntime, episodes: int = 1, seconds: float | None = N
                  h_cmd: float | None = None, seed: int = 0, record: bool = False, viewer=None,
                  realtime: bool = False) -> Sim2SimResult:
     """``episodes`` episodes of at most ``seconds`` (default: the training episode length),
-    one after the other, each from a fresh spawn; the policy's estimates scored at every step."""
+    one after the other, each from a fresh spawn; the policy's estimates scored at every step.
+    ``record``: keep the first episode's qpos per policy step (for a video)."""
     if rt.session is None:
         raise ValueError("the runtime has no policy (MujocoRuntime(..., policy=PATH))")
     spec = rt.spec
@@ -439,14 +440,14 @@ def run_episodes(rt: MujocoRuntime, episodes: int = 1, seconds: float | None = N
     rng = np.random.default_rng(seed)
     res = Sim2SimResult(h_cmd=h_cmd, seconds=seconds)
     t0 = time.perf_counter()
-    for _ in range(episodes):
+    for ep in range(episodes):
         rt.spawn(rng)
         inputs = rt.start_episode(vx_cmd, h_cmd)
         book = Bookkeeping(rt.h_thr, rt.min_air_steps, rt.landing_tol)
         terminated = False
         n = 0
         for n in range(1, max_steps + 1):
-            if record:
+            if record and ep == 0:  # the video shows the first episode
                 res.qpos.append(rt.d.qpos.copy())
             action, est = rt.act(inputs)
             if est is not None:
