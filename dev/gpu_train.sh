@@ -29,7 +29,7 @@ start)
   extra=("$@")
   if [[ " ${extra[*]} " != *" resume="* ]]; then extra=("${FAST[@]}" "${extra[@]}"); fi
   setsid nohup python scripts/train.py task=lunar_pronk num_envs=4096 max_iterations=6000 time_limit_min="$min" \
-      save_interval=100 log_dir=$RUN "${extra[@]}" > /tmp/train.log 2>&1 < /dev/null &
+      save_interval=${SAVE_INTERVAL:-100} log_dir=$RUN "${extra[@]}" > /tmp/train.log 2>&1 < /dev/null &
   sleep "${START_WAIT:-75}"
   grep -v '^ \|^)\|Model\|^(' /tmp/train.log | tail -n 25
   ;;
