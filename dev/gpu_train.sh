@@ -27,8 +27,9 @@ start)
   [ -f .devcache/warpcache.tar.xz ] && { mkdir -p ~/.cache/warp; tar xJf .devcache/warpcache.tar.xz -C ~/.cache/warp; }
   min=$2; shift 2
   extra=("$@")
-  if [[ " ${extra[*]} " != *" resume="* ]]; then extra=("${FAST[@]}" "${extra[@]}"); fi
-  setsid nohup python scripts/train.py task=lunar_pronk num_envs=4096 max_iterations=6000 time_limit_min="$min" \
+  # a resumed run keeps its checkpoint's config (fast settings included); a new one gets them here
+  if [[ " ${extra[*]} " != *" resume="* ]]; then extra=(task=lunar_pronk "${FAST[@]}" "${extra[@]}"); fi
+  setsid nohup python scripts/train.py num_envs=4096 max_iterations=6000 time_limit_min="$min" \
       save_interval=${SAVE_INTERVAL:-100} log_dir=$RUN "${extra[@]}" > /tmp/train.log 2>&1 < /dev/null &
   sleep "${START_WAIT:-75}"
   grep -v '^ \|^)\|Model\|^(' /tmp/train.log | tail -n 25
