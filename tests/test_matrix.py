@@ -380,6 +380,13 @@ def test_matrix_env_runs_the_policy_observations_and_the_twin_law(menv):
     assert res["cable_samples"][0] > 0 and res["lift_min_kg"][0] > 0  # taut while standing
     # avatar: a standing robot on a still belt stays put in the virtual world
     assert abs(float(res["avatar_distance_m"][1])) < 0.05
+    # the logged episode statistics count the same seconds as the trials: worlds 0 and 1 timed
+    # out at 4 s, world 2 fell at its trial survival (and runs a second episode since)
+    ep = env.pop_episode_stats()
+    t2 = float(res["survival_s"][2])
+    assert ep["episode_s"] == pytest.approx((4.0 + 4.0 + t2) / 3, abs=1e-4)
+    assert ep["survival_s"] == pytest.approx((4.0 + 4.0 + t2) / 3, abs=1e-4)
+    assert ep["time_out"] == pytest.approx(2 / 3)
 
 
 def test_checkpoint_policy_is_rebuilt_from_a_dhim_checkpoint(menv, tmp_path):

@@ -163,6 +163,7 @@ class MatrixEnv(LunarPronkEnv):
         self.rig.apply_belt()
         self.sim.step(self.default_q + cfg.action_scale * a)
         self.episode_length_buf = self.episode_length_buf + 1
+        self.alive_steps = self.alive_steps + 1  # what _episode_end's episode/survival seconds count
         self._update_state()
         # the avatar moves by the robot's motion over the belt
         v_rel = self.rig.to_platform(self.base_lin_vel_w - self.rig.belt_surface_velocity())
