@@ -10,8 +10,8 @@
 # would be silently ignored, so none are used here.
 
 num_steps_per_env: 24          # HIMLoco/legged_gym: 24 steps x 4096 envs per iteration
-max_iterations: 6000           # not an rsl-rl key: the train script passes it to learn() (paper: 6000)
-save_interval: 100             # checkpoint every 100 iterations (+ the last one)
+# The run length and the checkpoint interval are the top-level keys max_iterations and
+# save_interval (configs/config.yaml), not keys of this group.
 check_for_nan: true
 torch_compile_mode: null
 logger: tensorboard
