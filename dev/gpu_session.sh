@@ -5,7 +5,10 @@
 #   bash dev/gpu_session.sh finish SEC        wait up to SEC s for the training to end, then evaluate + play
 # Everything worth keeping is copied to $OUT (at most 8 files of 16 MiB).
 set -uo pipefail
-export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 MUJOCO_GL=egl PYOPENGL_PLATFORM=egl
+# MUJOCO_GL stays unset: the GPU host has no libEGL, and MUJOCO_GL=egl makes `import mujoco` fail
+# there; dhim/eval/render.py probes for a working offscreen GL itself (none: no video).
+export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1
+unset MUJOCO_GL PYOPENGL_PLATFORM
 [ -d /tmp/site/warp ] || { echo "not staged"; exit 3; }
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
 [ -f .devcache/warpcache.tar.xz ] && { mkdir -p ~/.cache/warp; tar xJf .devcache/warpcache.tar.xz -C ~/.cache/warp; }
