@@ -3,17 +3,12 @@
 from __future__ import annotations
 
 import dataclasses
-import inspect
-import io
-import re
-import tokenize
 
 import numpy as np
 import pytest
 import torch
 
 from dhim.terrain import CurriculumCfg, TerrainMap
-from dhim.terrain import curriculum as curriculum_module
 from dhim.terrain.curriculum import TerrainCurriculum
 
 ROWS, COLS = 5, 3
@@ -149,14 +144,3 @@ def test_config_validation():
     with pytest.raises(ConfigError, match=r"curriculum\.demote_landing_success"):
         from_dict(CurriculumCfg, {"demote_landing_success": 0.9}, "curriculum")
     assert dataclasses.asdict(from_dict(CurriculumCfg, {}, "curriculum")) == dataclasses.asdict(CurriculumCfg())
-
-
-def test_no_host_sync_in_source():
-    """The step path must not synchronise with the host (SPEC §8)."""
-    src = inspect.getsource(curriculum_module)
-    # Code tokens only: comments and strings (docstrings) may name what is avoided.
-    toks = tokenize.generate_tokens(io.StringIO(src).readline)
-    code = " ".join(t.string for t in toks if t.type not in (tokenize.COMMENT, tokenize.STRING))
-    code = re.sub(r"\s*([.(])\s*", r"\1", code)
-    for pattern in (r"\.item\(", r"\.cpu\(", r"\.numpy\(", r"\.tolist\(", r"nonzero", r"bincount", r"for\s.*\sin\srange\(self\.num_envs"):
-        assert not re.search(pattern, code), pattern

@@ -86,10 +86,8 @@ def test_observation_groups_and_shapes(env):
     assert obs["long_hist"].shape == (2, 15 * OBS_DIM)
     assert obs["est_target"].shape == (2, 4)
     assert obs["critic"].shape[1] > OBS_DIM
-    # the critic's first 45 entries are o_t without noise
-    clean = env._proprio()
-    assert torch.allclose(obs["critic"][:, :OBS_DIM], clean)
-    assert not torch.allclose(obs["policy"], clean)  # noise is on
+    # the values themselves, against quantities computed from the raw simulator state:
+    # tests/test_env_whole.py::test_critic_observation_and_estimator_targets_match_independently_computed_quantities
 
 
 def test_histories_hold_the_right_frames_and_only_the_current_episode(env):
