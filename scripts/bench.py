@@ -8,8 +8,14 @@ Modes:
   policy   env + the actor (with estimators) choosing the actions, under inference_mode
   ppo      PPO iterations (collection + learning, estimator update included) via our runner
 Terrains: plane; rough (80 x 160 m hfield of 5 cm uniform noise at 0.1 m, the reference's
-raw-physics case); curriculum (our 10 x 20 lunar grid). Speed numbers are only meaningful on a
+raw-physics case; physics mode only); curriculum (our 10 x 20 lunar grid). The env, policy and
+ppo modes run on the task's terrains only: there ``rough`` runs the curriculum terrain, and the
+row says ``curriculum`` (asked for both, it runs once). Speed numbers are only meaningful on a
 GPU; say which card produced them (the JSON carries it).
+
+The env and policy rows carry ``sync_check``: on CUDA, three steps under torch's sync debug
+mode ("error"); on the CPU, the torch calls of three steps that would synchronise on CUDA
+(dhim.utils.sync_check.HostSyncRecorder).
 """
 
 from __future__ import annotations
@@ -85,10 +91,16 @@ def bench_physics(args, n: int, terrain: str) -> dict:
             "setup_s": round(setup, 1), "device": sim.device}
 
 
+def task_terrain(mode: str, terrain: str) -> str:
+    """The terrain a (mode, terrain) row really runs on: the env-based modes know only the
+    task's terrain groups, so ``rough`` means the curriculum there."""
+    return terrain if mode == "physics" or terrain == "plane" else "curriculum"
+
+
 def _make_env(args, n: int, terrain: str):
     from dhim.config import build_env_cfg, compose
 
-    overrides = [f"num_envs={n}", f"terrain={'plane' if terrain == 'plane' else 'curriculum'}", f"device={args.device}"]
+    overrides = [f"num_envs={n}", f"terrain={task_terrain('env', terrain)}", f"device={args.device}"]
     overrides += [f"task.sim.{kv}" for kv in (args.sim or [])]
     cfg = compose(overrides)
     from dhim.envs.lunar_pronk import LunarPronkEnv
@@ -131,6 +143,15 @@ def bench_env(args, n: int, terrain: str, with_policy: bool) -> dict:
                 sync_check = f"host sync: {str(e).splitlines()[0][:160]}"
             finally:
                 torch.cuda.set_sync_debug_mode("default")
+        else:  # the CPU never waits: record the calls that would on CUDA
+            from dhim.utils.sync_check import HostSyncRecorder
+
+            with HostSyncRecorder() as rec:
+                for _ in range(3):
+                    obs, *_ = env.step(actions(obs))
+            what = "env.step" + (" + policy" if actor is not None else "")
+            sync_check = (f"no host-sync call in {what} (CPU torch-call check)" if not rec.events
+                          else f"host sync: {rec.events[0][0]} at {rec.events[0][1]} ({len(rec.events)} calls)")
         setup = time.time() - t0
         t0 = time.time()
         for _ in range(args.steps):
@@ -177,7 +198,7 @@ def main() -> None:
 
     args.device = resolve_device(args.device)
     for mode in args.mode:
-        for terrain in args.terrain:
+        for terrain in dict.fromkeys(task_terrain(mode, t) for t in args.terrain):  # in order, once each
             for n in args.num_envs:
                 if args.device.startswith("cuda"):
                     torch.cuda.reset_peak_memory_stats()
