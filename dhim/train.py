@@ -10,6 +10,7 @@ import os
 import re
 import statistics
 import time
+import warnings
 from pathlib import Path
 
 import torch
@@ -58,6 +59,7 @@ class DhimRunner(OnPolicyRunner):
         self.total_time = 0.0
         self.time_limit_s = time_limit_s  #: stop (with a checkpoint) once a learn() call ran this long
         self.stop_requested = False  #: set by SIGTERM/SIGINT: finish the iteration, save, return
+        self._overflow_warned = False
 
     @property
     def is_main(self) -> bool:
@@ -123,9 +125,27 @@ class DhimRunner(OnPolicyRunner):
             self.writer.flush()
 
     # ------------------------------------------------------------------ logging
+    def _warn_overflow_once(self, ep: dict, it: int) -> None:
+        """One warning per run, with the counts, when worlds were reset for a buffer overflow
+        (every iteration's count is in TensorBoard under Sim/reset_overflow_*)."""
+        n = ep.get("reset_overflow_worlds", 0.0)
+        if n <= 0 or self._overflow_warned or not hasattr(self.env, "sim"):
+            return
+        self._overflow_warned = True
+        sim = self.env.sim
+        rows, pool = ep.get("reset_overflow_rows_worlds", 0.0), ep.get("reset_overflow_pool_worlds", 0.0)
+        warnings.warn(
+            f"iteration {it + 1}: {n:.0f} world(s) overflowed mujoco-warp's buffers and were reset as failures "
+            f"with zero reward ({rows:.0f} past njmax={sim.njmax} constraint rows per world, {pool:.0f} with the "
+            f"contact pool full: nconmax={sim.nconmax} per world, naconmax={sim.d.naconmax} in all; the rest: "
+            f"height-field/CCD limits). Raise them with task.sim.njmax=<rows> / task.sim.nconmax=<contacts> "
+            "(dev/contact_worst_case.py measures the need). Counted every iteration under "
+            "Sim/reset_overflow_worlds; this warning is shown once per run.", RuntimeWarning, stacklevel=2)
+
     def _log(self, it: int, end: int, steps_per_it: int, loss_dict: dict) -> None:
         env = self.env
         ep = env.pop_episode_stats() if hasattr(env, "pop_episode_stats") else {}
+        self._warn_overflow_once(ep, it)
         s, c = self._ret_acc.tolist()
         self._ret_acc = torch.zeros(2, device=self.device)
         if c > 0:

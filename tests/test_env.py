@@ -221,3 +221,44 @@ def test_default_buffers_hold_random_motion_on_the_curriculum_terrain():
     stats = env.pop_episode_stats()
     assert stats["reset_overflow_worlds"] == 0 and stats["reset_nonfinite_worlds"] == 0
     assert not env.sim.overflow_report().get("BROADPHASE") and not env.sim.overflow_report().get("NARROWPHASE")
+
+
+def test_sized_buffers_keep_their_margin_over_landings_on_the_hardest_patches():
+    """The constraint rows are sized from the measured worst case (Simulator._buffer_sizes,
+    dev/contact_worst_case.py): worlds on the d = 1 patch of every terrain type, spawned in the
+    air anywhere on the patch and pronking (real hops and landings, some falls), stay well
+    inside them: no overflow, and at least 1.5x headroom over the most rows any world needed."""
+    from dhim.eval.scripted import ScriptedController
+
+    cfg = compose(["terrain=curriculum", "device=cpu", "sim2real=dr_pd", "task.spawn.air_fraction=1.0",
+                   "task.spawn.xy_noise_m=3.5"])
+    env = LunarPronkEnv(build_env_cfg(cfg, num_envs=18), device="cpu", episode_extras="accumulate")
+    cur = env.curriculum
+    types = torch.as_tensor(env.terrain_map.col_types)
+    first_col = torch.stack([torch.nonzero(types == t)[0, 0] for t in range(int(types.max()) + 1)])
+    assert first_col.numel() == 9
+    cur.cols[:] = first_col.repeat_interleave(2)  # two worlds per type
+    cur.levels[:] = cur.num_rows - 1
+    env.reset()
+    ctrl = ScriptedController(env, ["pronk"] * 18)
+    ctrl.reset(torch.ones(18, dtype=torch.bool))
+    max_con = torch.zeros(18, dtype=torch.long)
+    max_rows = torch.zeros(18, dtype=torch.long)
+    landings = torch.zeros(18)
+    for _ in range(75):
+        _, _, dones, _ = env.step(ctrl())
+        con, rows = env.sim.per_world_counts()
+        max_con, max_rows = torch.maximum(max_con, con), torch.maximum(max_rows, rows)
+        landings = torch.where(dones, landings + env.last_episode["landings"], landings)
+        ctrl.reset(dones)
+    landings += env.landings
+    stats = env.pop_episode_stats()
+    assert stats["reset_overflow_worlds"] == 0 and stats["reset_nonfinite_worlds"] == 0
+    assert (landings >= 1).float().mean() > 0.8 and max_con.max() >= 12  # multi-contact landings happened
+    assert 1.5 * int(max_rows.max()) <= env.sim.njmax, (max_con.tolist(), max_rows.tolist(), env.sim.njmax)
+    # and the sizing keeps 1.5x over the worst the measurement found (a fall: 137 rows default, 141 with
+    # the fast pyramidal settings), for both settings
+    assert env.sim.njmax >= 1.5 * 141
+    fast = dataclasses.replace(env.cfg.sim, cone="pyramidal", foot_condim=3, impratio=1.0)
+    assert LunarPronkEnv(dataclasses.replace(build_env_cfg(compose(["terrain=plane", "device=cpu"]), num_envs=1),
+                                             sim=fast), device="cpu").sim.njmax >= 1.5 * 141

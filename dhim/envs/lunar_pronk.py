@@ -21,7 +21,7 @@ from dhim.envs import rewards as R
 from dhim.envs.config import EnvCfg
 from dhim.envs.math_utils import heading, quat_rotate, quat_rotate_inverse, yaw_quat
 from dhim.sim.model import HeightField
-from dhim.sim.simulator import Simulator
+from dhim.sim.simulator import POOL_OVERFLOWS, ROW_OVERFLOWS, Simulator
 from dhim.terrain import TerrainCurriculum, generate_terrain
 
 #: reward terms whose per-episode sums are logged (rate per second of episode)
@@ -124,7 +124,8 @@ class LunarPronkEnv(VecEnv):
         self._long_slots = (ptrs - oc.long_stride * torch.arange(oc.long_len - 1, -1, -1, device=dev)) % L
         # logging accumulators (device)
         self._acc: dict[str, torch.Tensor] = {}
-        self.bad_world_counts = {"nonfinite": z((), dtype=torch.long), "overflow": z((), dtype=torch.long)}
+        #: worlds reset for NaN/explosion and for a buffer overflow (of which: past njmax, pool full)
+        self.bad_world_counts = {k: z((), dtype=torch.long) for k in ("nonfinite", "overflow", "overflow_rows", "overflow_pool")}
 
         self.extras: dict = {}
         #: evaluation: per-env commands that replace the sampled ones at every reset (or None)
@@ -197,8 +198,11 @@ class LunarPronkEnv(VecEnv):
 
         nonfinite, overflow = self.sim.bad_worlds(cfg.termination.max_speed_mps)
         bad = nonfinite | overflow
-        self.bad_world_counts = {"nonfinite": self.bad_world_counts["nonfinite"] + nonfinite.sum(),
-                                 "overflow": self.bad_world_counts["overflow"] + overflow.sum()}
+        flags = self.sim.overflow
+        c = self.bad_world_counts
+        self.bad_world_counts = {"nonfinite": c["nonfinite"] + nonfinite.sum(), "overflow": c["overflow"] + overflow.sum(),
+                                 "overflow_rows": c["overflow_rows"] + ((flags & ROW_OVERFLOWS) != 0).sum(),
+                                 "overflow_pool": c["overflow_pool"] + ((flags & POOL_OVERFLOWS) != 0).sum()}
 
         jump_ended, touchdown, landing_ok = self._update_jumps()
         terminated = self._terminated() | bad

@@ -33,6 +33,10 @@ BUFFER_OVERFLOWS = int(
     | mjw.OverflowType.HFIELD
     | mjw.OverflowType.EPA_HORIZON
 )
+#: the two buffers whose size is ours to choose: constraint rows per world (njmax) and the
+#: contact pool shared by all worlds (naconmax = nconmax x nworld)
+ROW_OVERFLOWS = int(mjw.OverflowType.NEFC | mjw.OverflowType.NJMAX_NNZ)
+POOL_OVERFLOWS = int(mjw.OverflowType.BROADPHASE | mjw.OverflowType.NARROWPHASE)
 #: the solver stopped at its iteration limit: a quality diagnostic, not a truncation
 SOLVER_LIMITS = int(mjw.OverflowType.ITERATIONS | mjw.OverflowType.LS_ITERATIONS)
 
@@ -156,24 +160,53 @@ class Simulator:
         self.stance_qpos = np.array(m.key_qpos[key], dtype=np.float32)
         self.stance_ctrl = np.array(m.key_ctrl[key], dtype=np.float32)
 
+    #: contacts per world the constraint rows are sized for: 1.4 x the worst measured (see below)
+    CONTACT_BUDGET = 48
+
     def _buffer_sizes(self) -> tuple[int, int]:
         """Contact pool and constraint rows, unless configured.
 
-        mujoco-warp's pool (naconmax = nconmax x nworld, shared by all worlds) must hold the
-        broadphase candidate pairs as well as the contacts. Every colliding robot geom overlaps
-        the terrain's bounding box (plane or heightfield), so a world has exactly as many
-        candidate pairs as colliding geoms; contacts are fewer (measured on the CPU, 16 worlds,
-        random actions on the curriculum terrain: at most 6 in a world, 3.2 on average). The
-        pool gets colliding geoms + 8 per world. The per-world row limit njmax covers 16
-        contacts at the cone's rows per contact plus every joint-limit and friction-loss row: a
-        world past that (e.g. a fallen robot lying on many geoms) is flagged, reset and
-        counted, never silently truncated. scripts/bench.py reports contacts per world.
+        Measured (dev/contact_worst_case.py, CPU): worlds on the d = 1 patches of every terrain
+        type, spawns spread over the whole patch, gravity DR and disturbances on; scripted pronks
+        (two push-off strengths), repeated drops from the apex of a jump to h_cmd, air spawns
+        then pronking, and random flailing; 40 worlds x 400 policy steps per scenario and seed,
+        counted after every physics substep. Per world, landings on the feet reach 20 contacts
+        (a foot sphere on the heightfield makes up to 4, one per prism side, and the calves touch
+        too) and 108 rows with the default elliptic cone and condim-6 feet; the worst are falls
+        onto a Perlin bump with trunk, thighs and calves down: 34 contacts / 137 rows (default),
+        31 contacts / 141 rows with the pyramidal condim-3 fast settings of the GPU runs (the
+        34 / 137 fall: ``--scenario pronk --worlds-per-col 1 --seconds 2``). The old
+        budget (16 contacts' rows + joint rows: 140 default, 108 fast) sat inside that tail; at
+        4096 worlds 0-2 worlds an iteration went past it and were reset with zero reward.
+
+        njmax: ``CONTACT_BUDGET`` = 48 contacts per world (1.4 x the worst 34, 2.4 x the worst
+        landing): up to 16 on the feet (4 feet x 4, mujoco-warp's most per geom pair) at the
+        foot's rows per contact, the other 32 at the other geoms' rows, plus a row per joint
+        limit side and per friction-loss dof (2 njnt + nv): 236 rows for the default and the
+        fast settings alike, 1.7 x the worst measured. (Only a robot lying on its side, which
+        the tilt termination ends long before, reaches more: ~66 contacts.) A world past it is
+        flagged NEFC, reset and counted, never silently truncated, and training warns once.
+
+        nconmax: mujoco-warp's pool (naconmax = nconmax x nworld) is shared by all worlds and
+        must hold the broadphase candidate pairs as well as the contacts. Every colliding robot
+        geom overlaps the terrain's bounding box, so a world has exactly as many candidate
+        pairs as colliding geoms (26); contacts over all worlds averaged at most 8.9 per world
+        at any one step in the measurement (2-5 typical). colliding geoms + 8 per world holds
+        both with room.
         """
         ng = len(self.colliding_geoms)
         nconmax = self.cfg.nconmax or ng + 8
-        condim = max(self.cfg.foot_condim, 3)
-        rows = 2 * (condim - 1) if self.cfg.cone == "pyramidal" else condim
-        njmax = self.cfg.njmax or (16 * rows + 2 * self.mjm.njnt + self.mjm.nv)
+        m = self.mjm
+
+        def rows(condim: int) -> int:
+            return 2 * (condim - 1) if self.cfg.cone == "pyramidal" and condim > 1 else condim
+
+        feet = set(self.foot_geoms)
+        foot_rows = max(rows(int(m.geom_condim[g])) for g in feet)
+        other_rows = max((rows(int(m.geom_condim[g])) for g in self.colliding_geoms if g not in feet), default=foot_rows)
+        n_feet = 4 * len(feet)
+        contact_rows = n_feet * foot_rows + (self.CONTACT_BUDGET - n_feet) * other_rows
+        njmax = self.cfg.njmax or (contact_rows + 2 * m.njnt + m.nv)
         return int(nconmax), int(njmax)
 
     def _views(self) -> None:
@@ -364,6 +397,16 @@ class Simulator:
                      wp.from_torch(normal_t, dtype=wp.vec3))
         hit = geomid_t == self.terrain_geom
         return torch.where(hit, z_from - dist_t, torch.full_like(dist_t, float("nan")))
+
+    def per_world_counts(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """(contacts, constraint rows) of each world as (nworld,) long device tensors, no host
+        sync. Rows are what the world asked for: mujoco-warp counts them before it checks
+        njmax, so a world past njmax shows its true need (and is flagged NEFC)."""
+        valid = self._con_slot < self._nacon[0]
+        w = torch.where(valid, self._con_world.long(), torch.full_like(self._con_slot, self.nworld))
+        counts = torch.zeros(self.nworld + 1, dtype=torch.long, device=self.device)
+        counts.index_add_(0, w, torch.ones_like(w))
+        return counts[:-1], wp.to_torch(self.d.nefc).long()
 
     def contact_counts(self) -> tuple[int, int]:
         """(contacts in the pool, max constraint rows of any world): reads the device."""
