@@ -61,6 +61,39 @@ class DhimRunner(OnPolicyRunner):
         self.stop_requested = False  #: set by SIGTERM/SIGINT: finish the iteration, save, return
         self._overflow_warned = False
 
+    def _configure_multi_gpu(self) -> None:
+        """rsl-rl's multi-GPU setup (NCCL, one ``cuda:<local rank>`` per process); with
+        ``device=cpu`` the same multi-process run on the CPU over gloo (tests, CPU smoke runs).
+        The rank layout comes from torchrun's environment (WORLD_SIZE, RANK, LOCAL_RANK,
+        MASTER_ADDR/PORT) either way."""
+        world = int(os.getenv("WORLD_SIZE", "1"))
+        if world <= 1 or str(self.device).startswith("cuda"):
+            super()._configure_multi_gpu()
+            return
+        import torch.distributed as dist
+
+        self.gpu_world_size = world
+        self.is_distributed = True
+        self.gpu_local_rank = int(os.getenv("LOCAL_RANK", "0"))
+        self.gpu_global_rank = int(os.getenv("RANK", "0"))
+        self.cfg["multi_gpu"] = {"global_rank": self.gpu_global_rank, "local_rank": self.gpu_local_rank,
+                                 "world_size": world}
+        if not dist.is_initialized():
+            dist.init_process_group(backend="gloo", rank=self.gpu_global_rank, world_size=world)
+
+    def _agree_stop(self, local: bool) -> bool:
+        """Whether to stop after this iteration, decided by all ranks together: a SIGTERM or a
+        time limit on any one rank stops every rank at the same iteration (a rank that left
+        the loop alone would leave the others waiting in the next gradient all-reduce). One
+        tiny all-reduce per iteration, only when distributed."""
+        if not self.is_distributed:
+            return local
+        import torch.distributed as dist
+
+        flag = torch.tensor([1.0 if local else 0.0], device=self.device)
+        dist.all_reduce(flag, op=dist.ReduceOp.MAX)
+        return bool(flag.item() > 0.0)
+
     @property
     def is_main(self) -> bool:
         return getattr(self, "gpu_global_rank", 0) == 0
@@ -113,13 +146,15 @@ class DhimRunner(OnPolicyRunner):
             self._iter_times.append(t2 - t0)
             self._log(it, end, steps_per_it, loss_dict)
             out_of_time = self.time_limit_s is not None and time.perf_counter() - t_start > self.time_limit_s
-            stop = self.stop_requested or out_of_time
+            why = "stop requested" if self.stop_requested else f"time limit {self.time_limit_s:.0f} s" if out_of_time else None
+            stop = self._agree_stop(why is not None)
             if self.log_dir is not None and self.is_main:
                 if (it + 1) % self.cfg["save_interval"] == 0 or it + 1 == end or stop:
                     self.save(os.path.join(self.log_dir, f"model_{it + 1}.pt"))
             if stop:
-                why = "stop requested" if self.stop_requested else f"time limit {self.time_limit_s:.0f} s"
-                print(f"[dhim] {why}: stopped after iteration {it + 1} (checkpoint saved; resume= continues)", flush=True)
+                who = f"rank {self.gpu_global_rank}: " if self.is_distributed else ""
+                print(f"[dhim] {who}{why or 'another rank stopped'}: stopped after iteration {it + 1} "
+                      "(checkpoint saved; resume= continues)", flush=True)
                 break
         if self.writer is not None:
             self.writer.flush()
@@ -308,7 +343,7 @@ def train(cfg: DictConfig, run_dir: str, overrides: list[str] | None = None) -> 
             run_dir = str(cfg.resume)  # keep writing into the run being continued
     rank = int(os.getenv("RANK", "0"))
     world = int(os.getenv("WORLD_SIZE", "1"))
-    if world > 1:
+    if world > 1 and str(cfg.device) != "cpu":  # one GPU per rank (device=cpu: gloo, see DhimRunner)
         local = int(os.getenv("LOCAL_RANK", "0"))
         cfg.device = f"cuda:{local}"
         torch.cuda.set_device(local)
@@ -334,14 +369,19 @@ def train(cfg: DictConfig, run_dir: str, overrides: list[str] | None = None) -> 
 
     import signal
 
-    for sig in (signal.SIGTERM, signal.SIGINT):
-        signal.signal(sig, _request_stop)
-    if ckpt is not None:
-        runner.load(ckpt)
-        print(f"[dhim] resumed {ckpt}: {runner.current_learning_iteration} iterations done", flush=True)
-    todo = int(cfg.max_iterations) - runner.current_learning_iteration
-    if todo > 0:
-        runner.learn(todo, init_at_random_ep_len=ckpt is None)
-    else:
-        print(f"[dhim] nothing to do: {runner.current_learning_iteration} >= max_iterations={cfg.max_iterations}")
+    previous = {sig: signal.signal(sig, _request_stop) for sig in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        if ckpt is not None:
+            runner.load(ckpt)
+            print(f"[dhim] resumed {ckpt}: {runner.current_learning_iteration} iterations done", flush=True)
+        todo = int(cfg.max_iterations) - runner.current_learning_iteration
+        if todo > 0:
+            runner.learn(todo, init_at_random_ep_len=ckpt is None)
+        else:
+            print(f"[dhim] nothing to do: {runner.current_learning_iteration} >= max_iterations={cfg.max_iterations}")
+    finally:  # the caller's handlers back (train() may run inside a longer-lived process)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        if runner.is_distributed and torch.distributed.is_initialized():
+            torch.distributed.destroy_process_group()
     return runner
