@@ -170,16 +170,17 @@ class Simulator:
         type, spawns spread over the whole patch, gravity DR and disturbances on; scripted pronks
         (two push-off strengths), repeated drops from the apex of a jump to h_cmd, air spawns
         then pronking, and random flailing; 40 worlds x 400 policy steps per scenario and seed,
-        counted after every physics substep. Per world, landings on the feet reach 20 contacts
-        (a foot sphere on the heightfield makes up to 4, one per prism side, and the calves touch
-        too) and 108 rows with the default elliptic cone and condim-6 feet; the worst are falls
+        counted after every physics substep; 3 seeds default, 2 seeds fast settings. Per world,
+        landings on the feet reach 20 contacts / 108 rows with the default elliptic cone and
+        condim-6 feet, 22 / 100 with the fast ones (a foot sphere on the heightfield makes up to
+        4 contacts, one per prism side, and the calves touch too); the worst are falls
         onto a Perlin bump with trunk, thighs and calves down: 34 contacts / 137 rows (default),
         31 contacts / 141 rows with the pyramidal condim-3 fast settings of the GPU runs (the
         34 / 137 fall: ``--scenario pronk --worlds-per-col 1 --seconds 2``). The old
         budget (16 contacts' rows + joint rows: 140 default, 108 fast) sat inside that tail; at
         4096 worlds 0-2 worlds an iteration went past it and were reset with zero reward.
 
-        njmax: ``CONTACT_BUDGET`` = 48 contacts per world (1.4 x the worst 34, 2.4 x the worst
+        njmax: ``CONTACT_BUDGET`` = 48 contacts per world (1.4 x the worst 34, 2.2 x the worst
         landing): up to 16 on the feet (4 feet x 4, mujoco-warp's most per geom pair) at the
         foot's rows per contact, the other 32 at the other geoms' rows, plus a row per joint
         limit side and per friction-loss dof (2 njnt + nv): 236 rows for the default and the
