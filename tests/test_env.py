@@ -262,3 +262,34 @@ def test_sized_buffers_keep_their_margin_over_landings_on_the_hardest_patches():
     fast = dataclasses.replace(env.cfg.sim, cone="pyramidal", foot_condim=3, impratio=1.0)
     assert LunarPronkEnv(dataclasses.replace(build_env_cfg(compose(["terrain=plane", "device=cpu"]), num_envs=1),
                                              sim=fast), device="cpu").sim.njmax >= 1.5 * 141
+
+
+def test_spawn_puts_no_foot_inside_the_ground_on_the_hardest_patches():
+    """Worlds spawn above the highest terrain under the CoM and the four feet: on the d = 1
+    patch of every terrain type, anywhere on the patch, with random yaw, no foot sphere starts
+    more than 2 mm inside the heightfield (before: the CoM's height only, feet up to 11 mm in
+    at levels 0-3 and deeper on steep, bumpy patches). Checked against the simulator's own foot
+    positions and ray casts of the terrain around each foot, not the env's height query."""
+    cfg = compose(["terrain=curriculum", "device=cpu", "sim2real=none", "task.spawn.xy_noise_m=3.5"])
+    env = LunarPronkEnv(build_env_cfg(cfg, num_envs=36), device="cpu", episode_extras="accumulate")
+    cur = env.curriculum
+    types = torch.as_tensor(env.terrain_map.col_types)
+    first_col = torch.stack([torch.nonzero(types == t)[0, 0] for t in range(int(types.max()) + 1)])
+    cur.cols[:] = first_col.repeat_interleave(4)  # four worlds per type
+    cur.levels[:] = cur.num_rows - 1
+    worst = []
+    for _ in range(3):  # three random spawns per world
+        env.reset()
+        s = env.sim
+        feet = s.geom_xpos[:, env.foot_geoms]  # (N, 4, 3)
+        r = env.foot_radius
+        # terrain under each foot sphere: rays at its centre and on a ring of its radius
+        ang = torch.arange(8) * (math.pi / 4)
+        ring = torch.stack([torch.cos(ang), torch.sin(ang)], -1) * r
+        pts = torch.cat([feet[..., None, :2], feet[..., None, :2] + ring], 2)  # (N, 4, 9, 2)
+        ground = s.ray_heights(pts.reshape(env.num_envs, -1, 2)).reshape(env.num_envs, 4, 9)
+        depth = ground.amax(-1) - (feet[..., 2] - r)  # > 0: inside the ground
+        worst.append(depth.amax(-1))
+    worst = torch.stack(worst).amax(0)
+    assert torch.isfinite(worst).all()
+    assert worst.max() < 0.002, worst.view(9, 4)

@@ -43,9 +43,11 @@ def test_no_phase_is_the_same_terms_without_gates():
     assert {k: v for k, v in vars(phase).items() if k != "gated"} == {k: v for k, v in vars(nop).items() if k != "gated"}
     cfg = build_env_cfg(compose(["device=cpu", "terrain=plane", "reward=no_phase"]), num_envs=4)
     r = run_behaviours(cfg, worlds_per_behaviour=2, seconds=2.0, behaviours=("stand", "pronk"))
-    # ungated: standing still earns the takeoff term exp(-k_z v_thr^2) at every step
+    # ungated: standing still earns the takeoff term exp(-k_z (v_z - v_thr)^2), at most
+    # exp(-k_z v_thr^2) per step at v_z = 0 (the 2 s include the spawn's short drop and settling)
     v_thr = 0.5 * math.sqrt(2 * 1.62 * (0.575 - 0.28))
-    assert r["stand"]["rew_takeoff"] == pytest.approx(math.exp(-4.0 * v_thr ** 2) * 50.0, rel=0.05)
+    ceiling = math.exp(-4.0 * v_thr ** 2) * 50.0
+    assert 0.85 * ceiling <= r["stand"]["rew_takeoff"] <= ceiling * (1 + 1e-6)
     assert r["pronk"]["return_per_s"] > r["stand"]["return_per_s"]
 
 

@@ -4,7 +4,7 @@
 # v_thr = alpha sqrt(2 g_moon (h_cmd - h_stance)); w_takeoff = G I_up, w_flight = 1 - G, w_land = G I_down.
 # The paper gives the formulas, not the weights. Ours are chosen so that pronking at h_cmd is the
 # best-paid behaviour, shown on scripted behaviours through the real env
-# (python scripts/reward_check.py; tests/test_reward_behaviours.py): stand ~50/s, pronk ~100/s.
+# (python scripts/reward_check.py; tests/test_reward_behaviours.py): stand ~50/s, pronk ~96/s.
 gated: true
 g_moon_mps2: 1.62
 h_stance_m: 0.28

@@ -72,6 +72,7 @@ class LunarPronkEnv(VecEnv):
         self.foot_radius = float(s.mjm.geom_size[s.foot_geoms[0], 0])
         # the feet's xy offsets from the base in the stance keyframe (yaw 0): spawn clearance
         self._stance_feet_xy = (s.geom_xpos[0, self.foot_geoms, :2] - s.qpos[0, :2]).clone()
+        self._noise_drop_m = self._joint_noise_foot_drop()
         k = cfg.obs.scan_points
         ax = (torch.arange(k, device=dev, dtype=torch.float32) - (k - 1) / 2) * cfg.obs.scan_spacing_m
         gx, gy = torch.meshgrid(ax, ax, indexing="ij")
@@ -139,6 +140,36 @@ class LunarPronkEnv(VecEnv):
     # ------------------------------------------------------------------ helpers
     def _rand(self, lo: float, hi: float, *shape: int) -> torch.Tensor:
         return lo + (hi - lo) * torch.rand(*shape, device=self.device, generator=self.gen)
+
+    def _joint_noise_foot_drop(self) -> float:
+        """How far below the nominal stance the spawn's joint noise (U(±spawn.joint_noise_rad)
+        per joint) can put a foot [m]: the worst of the 27 corner/centre combinations of a leg's
+        three joints, by the C engine's kinematics on the MJCF (once, at construction)."""
+        import itertools
+
+        import mujoco
+
+        noise = self.cfg.spawn.joint_noise_rad
+        if noise <= 0:
+            return 0.0
+        m = self.sim.mjm
+        d = mujoco.MjData(m)
+        q0 = self.sim.stance_qpos.astype("float64").copy()
+        q0[7:19] = self.cfg.default_joint_pos
+        feet = [int(g) for g in self.sim.foot_geoms]
+
+        def lowest_foot(q):
+            d.qpos[:] = q
+            mujoco.mj_kinematics(m, d)
+            return d.geom_xpos[feet, 2].copy()
+
+        nominal = lowest_foot(q0)
+        drop = 0.0
+        for signs in itertools.product((-1.0, 0.0, 1.0), repeat=3):
+            q = q0.copy()
+            q[7:19] += noise * torch.tensor(signs).repeat(4).numpy()
+            drop = max(drop, float((nominal - lowest_foot(q)).max()))
+        return drop
 
     def _make_obs_scale(self) -> torch.Tensor:
         o = self.cfg.obs
@@ -403,12 +434,18 @@ class LunarPronkEnv(VecEnv):
         c, s_ = torch.cos(yaw).unsqueeze(-1), torch.sin(yaw).unsqueeze(-1)
         fx, fy = self._stance_feet_xy[:, 0], self._stance_feet_xy[:, 1]
         feet_xy = xy.unsqueeze(1) + torch.stack([c * fx - s_ * fy, s_ * fx + c * fy], -1)  # (n, 4, 2)
-        ground = torch.maximum(self.sim.heights.height_at(xy), self.sim.heights.height_at(feet_xy).amax(-1))
+        under_com = self.sim.heights.height_at(xy)
+        ground = torch.maximum(under_com, self.sim.heights.height_at(feet_xy).amax(-1))
+        stance_z = self.sim.stance_qpos_t[2]
+        # on the ground: no foot inside the terrain, whatever the joint noise does to the pose
+        z = ground + stance_z + sc.height_offset_m + self._noise_drop_m
+        # in the air: the CoM at h_cmd above the terrain under it (and still no foot inside it)
         air = self._rand(0.0, 1.0, n) < sc.air_fraction
-        lift = torch.where(air, (self.h_cmd - cfg.reward.h_stance_m).clamp(min=0.0), torch.zeros_like(ground))
+        z_air = under_com + stance_z + (self.h_cmd - cfg.reward.h_stance_m).clamp(min=0.0)
+        z = torch.where(air, torch.maximum(z, z_air), z)
         qpos = self.sim.stance_qpos_t.expand(n, -1).clone()
         qpos[:, 0:2] = xy
-        qpos[:, 2] = ground + self.sim.stance_qpos_t[2] + sc.height_offset_m + lift
+        qpos[:, 2] = z
         qpos[:, 3:7] = yaw_quat(yaw)
         qpos[:, 7:19] = self.default_q + self._rand(-sc.joint_noise_rad, sc.joint_noise_rad, n, 12)
         qvel = torch.zeros_like(self.sim.qvel)
