@@ -150,12 +150,12 @@ class DHPPO(PPO):
         if self.estimator is None:
             return super().update()
         data = self._rollout_tensors()  # views: PPO's clear() leaves the rollout's tensors in place
-        kl_stats = {"kl_before_ppo": self._policy_kl(data)}
+        kl_stats = {"kl_before_ppo": self._kl(data["old_dist"], self._distribution_params(data))}
         loss_dict = super().update()
-        kl_stats["kl_ppo"] = self._policy_kl(data)
         after_ppo = self._distribution_params(data)
+        kl_stats["kl_ppo"] = self._kl(data["old_dist"], after_ppo)
         loss_dict.update(self.update_estimator(data))
-        kl_stats["kl_estimator"] = self._policy_kl(data, after_ppo)
+        kl_stats["kl_estimator"] = self._kl(after_ppo, self._distribution_params(data))
         loss_dict.update({k: v.item() for k, v in kl_stats.items()})
         return loss_dict
 
@@ -166,13 +166,11 @@ class DHPPO(PPO):
             actor.distribution.update(actor.mlp(actor.get_latent(data["obs"])))  # no sampling
             return tuple(p.detach().clone() for p in actor.output_distribution_params)
 
-    def _policy_kl(self, data: dict, old: tuple[torch.Tensor, ...] | None = None) -> torch.Tensor:
-        """Mean KL(old || current policy) over the rollout (0-d tensor; ``old``: the stored
-        distribution the rollout was collected with)."""
-        old = data["old_dist"] if old is None else old
+    def _kl(self, old: tuple[torch.Tensor, ...], new: tuple[torch.Tensor, ...]) -> torch.Tensor:
+        """Mean KL(old || new) over the rollout (0-d tensor)."""
+        actor = self._raw_actor  # through the class: the instance attribute may be a test recorder
         with torch.no_grad():
-            actor = self._raw_actor  # through the class: the instance attribute may be a test recorder
-            return type(actor).get_kl_divergence(actor, old, self._distribution_params(data)).mean()
+            return type(actor).get_kl_divergence(actor, old, new).mean()
 
     def _rollout_tensors(self) -> dict[str, torch.Tensor]:
         """Flat [T·N, ·] views of what the estimator needs, plus per-branch future masks."""
