@@ -15,7 +15,6 @@ import time
 import warnings
 from pathlib import Path
 
-import pytest
 import torch
 
 from dhim.config import compose

@@ -217,7 +217,7 @@ def export_policy(checkpoint: str, out: str | Path = "policy.onnx") -> tuple[Pat
 
     from dhim.algo.export import export_onnx
     from dhim.eval.policy import load_policy
-    from dhim.train import find_checkpoint, load_checkpoint
+    from dhim.checkpoint import find_checkpoint, load_checkpoint
 
     ckpt_path = find_checkpoint(checkpoint)
     ck = load_checkpoint(ckpt_path)  # clear errors for a missing or foreign file, before any simulator

@@ -75,7 +75,7 @@ def plan_evaluation(path: str, spec: EvalSpec) -> EvalPlan:
     from dhim.eval.policy import terrain_override
     from dhim.terrain.config import TerrainCfg
     from dhim.terrain.grid import column_types
-    from dhim.train import find_checkpoint, load_checkpoint
+    from dhim.checkpoint import find_checkpoint, load_checkpoint
     from dhim.utils.config import from_dict
 
     spec.validate()

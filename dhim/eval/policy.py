@@ -11,7 +11,8 @@ from omegaconf import DictConfig, OmegaConf
 from dhim.config import build_env_cfg, check_top_level
 from dhim.envs.config import EnvCfg
 from dhim.terrain.config import TerrainCfg
-from dhim.train import find_checkpoint, load_checkpoint, make_runner
+from dhim.checkpoint import find_checkpoint, load_checkpoint
+from dhim.train import make_runner
 from dhim.utils.config import from_dict
 
 

@@ -125,7 +125,7 @@ def checkpoint_env_cfg(path: str) -> tuple[EnvCfg, dict]:
     from omegaconf import OmegaConf
 
     from dhim.config import build_env_cfg
-    from dhim.train import find_checkpoint, load_checkpoint
+    from dhim.checkpoint import find_checkpoint, load_checkpoint
 
     ck = load_checkpoint(find_checkpoint(path))
     cfg = OmegaConf.create(ck["config"])
@@ -137,7 +137,8 @@ def load_checkpoint_policy(path: str, env: MatrixEnv) -> Policy:
     observations (rsl-rl class-name resolution through the lead's runner)."""
     from omegaconf import OmegaConf
 
-    from dhim.train import find_checkpoint, load_checkpoint, make_runner
+    from dhim.checkpoint import find_checkpoint, load_checkpoint
+    from dhim.train import make_runner
 
     p = find_checkpoint(path)
     cfg = OmegaConf.create(load_checkpoint(p)["config"])

@@ -1,0 +1,82 @@
+"""dhim checkpoints: find one, load it with a clear error, and the config a resumed run uses.
+
+A checkpoint (written by ``dhim.train.DhimRunner.save``) holds the actor (with estimator and
+normalizers), critic, both optimizers, the estimator config, the resolved run config
+(``config``), the number of completed iterations (``iter``) and ``dhim_checkpoint_version``.
+Training, evaluation, MATRIX and export all read checkpoints through this module.
+"""
+
+from __future__ import annotations
+
+import glob
+import re
+from pathlib import Path
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from dhim.utils.config import ConfigError
+
+CHECKPOINT_VERSION = 1
+#: config keys a resumed run may change (everything else must match the checkpoint)
+RESUME_MUTABLE = ("max_iterations", "device", "num_envs", "resume", "log_dir", "save_interval", "time_limit_min")
+
+
+def load_checkpoint(path: str, map_location: str | None = "cpu") -> dict:
+    """Load a dhim checkpoint; a clear error when it is missing or not one of ours."""
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"checkpoint not found: {p}")
+    try:
+        ck = torch.load(str(p), map_location=map_location, weights_only=False)
+    except Exception as e:  # a truncated or foreign file
+        raise ValueError(f"{p} is not a readable torch checkpoint: {e}") from e
+    need = ("actor_state_dict", "iter", "config", "dhim_checkpoint_version")
+    missing = [k for k in need if not isinstance(ck, dict) or k not in ck]
+    if missing:
+        raise ValueError(f"{p} is not a dhim checkpoint (missing {', '.join(missing)})")
+    if ck["dhim_checkpoint_version"] > CHECKPOINT_VERSION:
+        raise ValueError(f"{p} was written by a newer dhim (checkpoint version {ck['dhim_checkpoint_version']})")
+    return ck
+
+
+def find_checkpoint(path: str) -> str:
+    """A run dir -> its latest model_<k>.pt; a file -> itself."""
+    p = Path(path)
+    if p.is_dir():
+        found = glob.glob(str(p / "model_*.pt"))
+        if not found:
+            raise FileNotFoundError(f"no model_*.pt checkpoint in run dir {p}")
+        return max(found, key=lambda f: int(re.search(r"model_(\d+)\.pt$", f).group(1)))
+    if not p.is_file():
+        raise FileNotFoundError(f"resume: {p} is neither a run dir nor a checkpoint file")
+    return str(p)
+
+
+def config_for_resume(cfg: DictConfig, ckpt_path: str, overrides: list[str] | None = None) -> DictConfig:
+    """The checkpoint's config. Of the command-line ``overrides``, keys in RESUME_MUTABLE are
+    applied; any other override must agree with the checkpoint, else an error names it."""
+    ck = load_checkpoint(ckpt_path)
+    saved = OmegaConf.create(ck["config"])
+    conflicts = []
+    for ov in overrides or []:
+        key = ov.lstrip("+~").split("=", 1)[0]
+        if key.split(".")[0] in RESUME_MUTABLE or key.startswith("hydra"):
+            continue
+        now, then = OmegaConf.select(cfg, key, default=None), OmegaConf.select(saved, key, default=None)
+        if isinstance(now, DictConfig):
+            now = OmegaConf.to_container(now, resolve=True)
+        if isinstance(then, DictConfig):
+            then = OmegaConf.to_container(then, resolve=True)
+        if now != then:
+            conflicts.append(key)
+    if conflicts:
+        raise ConfigError(
+            f"resume continues {ckpt_path} with its own config; these overrides differ from it: "
+            f"{', '.join(conflicts)} (only {', '.join(RESUME_MUTABLE)} may change)")
+    for ov in overrides or []:
+        key = ov.lstrip("+~").split("=", 1)[0]
+        if key in RESUME_MUTABLE:
+            saved[key] = cfg[key]
+    saved.resume = cfg.resume
+    return saved
