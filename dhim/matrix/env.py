@@ -66,7 +66,8 @@ def matrix_env_cfg(env_cfg: EnvCfg, num_envs: int, mcfg: MatrixCfg) -> EnvCfg:
             gravity=dataclasses.replace(s2r.gravity, enabled=False),
             disturbance=dataclasses.replace(s2r.disturbance, enabled=False)),
         domain_rand=dataclasses.replace(env_cfg.domain_rand, friction_enabled=False),
-        spawn=dataclasses.replace(env_cfg.spawn, xy_noise_m=0.0, random_yaw=False),
+        # on the deck, from as low as the joint noise allows (the cable starts just taut), never in the air
+        spawn=dataclasses.replace(env_cfg.spawn, xy_noise_m=0.0, random_yaw=False, air_fraction=0.0, height_offset_m=0.0),
         obs=dataclasses.replace(env_cfg.obs, noise=noise),
     )
 
