@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
+import numpy as np
 import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
@@ -70,8 +71,9 @@ class LunarPronkEnv(VecEnv):
         self._bad_lut = s.contact_lookup(bad_geoms)
         self._foot_lut = s.contact_lookup(s.foot_geoms)
         self.foot_radius = float(s.mjm.geom_size[s.foot_geoms[0], 0])
-        # the feet's xy offsets from the base in the stance keyframe (yaw 0): spawn clearance
-        self._stance_feet_xy = (s.geom_xpos[0, self.foot_geoms, :2] - s.qpos[0, :2]).clone()
+        # the feet's offsets from the base in the stance keyframe (yaw 0, z ignored): spawn clearance
+        self._stance_feet_b = (s.geom_xpos[0, self.foot_geoms] - s.qpos[0, :3]).clone()
+        self._stance_feet_b[:, 2] = 0.0
         self._noise_drop_m = self._joint_noise_foot_drop()
         k = cfg.obs.scan_points
         ax = (torch.arange(k, device=dev, dtype=torch.float32) - (k - 1) / 2) * cfg.obs.scan_spacing_m
@@ -158,17 +160,17 @@ class LunarPronkEnv(VecEnv):
         q0[7:19] = self.cfg.default_joint_pos
         feet = [int(g) for g in self.sim.foot_geoms]
 
-        def lowest_foot(q):
+        def feet_z(q):
             d.qpos[:] = q
             mujoco.mj_kinematics(m, d)
             return d.geom_xpos[feet, 2].copy()
 
-        nominal = lowest_foot(q0)
+        nominal = feet_z(q0)
         drop = 0.0
-        for signs in itertools.product((-1.0, 0.0, 1.0), repeat=3):
+        for signs in itertools.product((-1.0, 0.0, 1.0), repeat=3):  # the same signs on every leg
             q = q0.copy()
-            q[7:19] += noise * torch.tensor(signs).repeat(4).numpy()
-            drop = max(drop, float((nominal - lowest_foot(q)).max()))
+            q[7:19] += noise * np.tile(signs, 4)
+            drop = max(drop, float((nominal - feet_z(q)).max()))
         return drop
 
     def _make_obs_scale(self) -> torch.Tensor:
@@ -431,9 +433,9 @@ class LunarPronkEnv(VecEnv):
         origin = self.curriculum.env_origins() if self.curriculum is not None else torch.zeros(n, 3, device=dev)
         xy = origin[:, :2] + self._rand(-sc.xy_noise_m, sc.xy_noise_m, n, 2)
         yaw = self._rand(-math.pi, math.pi, n) if sc.random_yaw else torch.zeros(n, device=dev)
-        c, s_ = torch.cos(yaw).unsqueeze(-1), torch.sin(yaw).unsqueeze(-1)
-        fx, fy = self._stance_feet_xy[:, 0], self._stance_feet_xy[:, 1]
-        feet_xy = xy.unsqueeze(1) + torch.stack([c * fx - s_ * fy, s_ * fx + c * fy], -1)  # (n, 4, 2)
+        q_yaw = yaw_quat(yaw)
+        feet = quat_rotate(q_yaw.unsqueeze(1).expand(-1, 4, -1), self._stance_feet_b.expand(n, -1, -1))
+        feet_xy = xy.unsqueeze(1) + feet[..., :2]  # (n, 4, 2)
         under_com = self.sim.heights.height_at(xy)
         ground = torch.maximum(under_com, self.sim.heights.height_at(feet_xy).amax(-1))
         stance_z = self.sim.stance_qpos_t[2]
@@ -446,12 +448,11 @@ class LunarPronkEnv(VecEnv):
         qpos = self.sim.stance_qpos_t.expand(n, -1).clone()
         qpos[:, 0:2] = xy
         qpos[:, 2] = z
-        qpos[:, 3:7] = yaw_quat(yaw)
+        qpos[:, 3:7] = q_yaw
         qpos[:, 7:19] = self.default_q + self._rand(-sc.joint_noise_rad, sc.joint_noise_rad, n, 12)
         qvel = torch.zeros_like(self.sim.qvel)
         vx_air = torch.where(air, self.vx_cmd, torch.zeros_like(self.vx_cmd))  # at the apex: forward speed only
-        qvel[:, 0] = vx_air * c.squeeze(-1)
-        qvel[:, 1] = vx_air * s_.squeeze(-1)
+        qvel[:, 0:3] = quat_rotate(q_yaw, torch.stack([vx_air, torch.zeros_like(vx_air), torch.zeros_like(vx_air)], -1))
         self.sim.reset_worlds(mask, qpos, qvel, ctrl=qpos[:, 7:19])
         # bookkeeping
         zero = torch.zeros(n, device=dev)
