@@ -21,6 +21,19 @@ CHECKPOINT_VERSION = 1
 #: config keys a resumed run may change (everything else must match the checkpoint)
 RESUME_MUTABLE = ("max_iterations", "device", "num_envs", "resume", "log_dir", "save_interval", "time_limit_min")
 
+#: Config-key migrations for checkpoints written before a config layout change. Each takes the
+#: saved run config (a plain dict) and returns it in today's layout; each must be idempotent
+#: (a config already in today's layout passes through unchanged), so they are applied in order
+#: to every checkpoint that is loaded, whatever its version.
+CONFIG_MIGRATIONS: list = []
+
+
+def migrate_config(cfg: dict) -> dict:
+    """A saved run config in today's layout (every CONFIG_MIGRATIONS entry applied in order)."""
+    for fn in CONFIG_MIGRATIONS:
+        cfg = fn(cfg)
+    return cfg
+
 
 def load_checkpoint(path: str, map_location: str | None = "cpu") -> dict:
     """Load a dhim checkpoint; a clear error when it is missing or not one of ours."""
@@ -37,6 +50,10 @@ def load_checkpoint(path: str, map_location: str | None = "cpu") -> dict:
         raise ValueError(f"{p} is not a dhim checkpoint (missing {', '.join(missing)})")
     if ck["dhim_checkpoint_version"] > CHECKPOINT_VERSION:
         raise ValueError(f"{p} was written by a newer dhim (checkpoint version {ck['dhim_checkpoint_version']})")
+    cfg = ck["config"]
+    if isinstance(cfg, DictConfig):
+        cfg = OmegaConf.to_container(cfg, resolve=False)
+    ck["config"] = migrate_config(cfg)
     return ck
 
 
