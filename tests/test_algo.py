@@ -160,6 +160,24 @@ def test_estimator_update_changes_only_the_estimator():
     assert stats["est_total"] > 0
 
 
+def test_estimator_update_queues_without_a_host_read():
+    """The estimator's whole update (pre-update MSE, minibatches, normalizer) leaves its numbers on
+    the device; update() then reads them (and the KLs) in one go."""
+    from dhim.utils.sync_check import HostSyncRecorder
+
+    alg = build("dual")
+    fill(alg, 1)
+    data = alg._rollout_tensors()
+    with HostSyncRecorder() as rec:
+        stats = alg._update_estimator(data)
+    ours = [e for e in rec.events if "/dhim/" in e[1]]
+    assert ours == [], ours[:3]
+    # what remains is rsl-rl's normalizer making its batch count from a host int, once per update
+    assert len(rec.events) <= 1 and all("rsl_rl/modules/normalization.py" in e[1] for e in rec.events)
+    assert all(isinstance(v, torch.Tensor) and v.dim() == 0 for v in stats.values())
+    assert stats["est_total"].item() > 0
+
+
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_update_returns_ppo_and_estimator_terms(variant):
     alg = build(variant)

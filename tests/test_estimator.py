@@ -16,6 +16,7 @@ from dhim.estimator import (
     future_mask,
     gather_future,
     info_nce,
+    info_nce_masked,
     per_estimate_mse,
     regression_loss,
 )
@@ -261,6 +262,52 @@ def test_losses_bound_the_infonce_batch_and_skip_invalid_rows():
     none_valid = {"short": futures["short"], "long": (futures["long"][0], torch.zeros(B, dtype=torch.bool))}
     out = est.losses(torch.randn(B, 270), torch.randn(B, 675), torch.randn(B, 4), none_valid)
     assert out["nce_long"].item() == 0.0 and torch.isfinite(out["total"])
+
+
+def test_masked_infonce_equals_infonce_on_the_valid_rows():
+    g = torch.Generator().manual_seed(5)
+    B, D = 12, 8
+    latent, target = torch.randn(B, D, generator=g), torch.randn(B, D, generator=g)
+    valid = torch.tensor([1, 0, 1, 1, 0, 0, 1, 1, 0, 1, 1, 0], dtype=torch.bool)
+    expected = info_nce(latent[valid], target[valid], 0.2)
+    got = info_nce_masked(latent, target, valid, 0.2)
+    torch.testing.assert_close(got, expected, rtol=1e-6, atol=1e-6)
+    # the gradient reaches the valid rows only, and stays finite
+    lat = latent.clone().requires_grad_(True)
+    info_nce_masked(lat, target, valid, 0.2).backward()
+    assert torch.isfinite(lat.grad).all() and (lat.grad[~valid] == 0).all() and (lat.grad[valid] != 0).any()
+    for few in (torch.zeros(B, dtype=torch.bool), torch.arange(B) == 3):  # 0 or 1 valid row: no loss
+        lat = latent.clone().requires_grad_(True)
+        loss = info_nce_masked(lat, target, few, 0.2)
+        loss.backward()
+        assert loss.item() == 0.0 and torch.isfinite(lat.grad).all()
+
+
+def test_losses_draw_the_infonce_subset_without_reading_the_device():
+    """The estimator's minibatch loss queues on CUDA without a host read (no nonzero, no boolean
+    indexing), also when it sub-samples the valid rows; and the sub-sample is uniform over them."""
+    from dhim.utils.sync_check import HostSyncRecorder
+
+    est = DualHorizonEstimator({"variant": "dual", "infonce_max_batch": 16})
+    B = 64
+    g = torch.Generator().manual_seed(3)
+    valid_long = torch.rand(B, generator=g) > 0.5
+    futures = {"short": (torch.randn(B, 45), torch.ones(B, dtype=torch.bool)), "long": (torch.randn(B, 45), valid_long)}
+    args = (torch.randn(B, 270), torch.randn(B, 675), torch.randn(B, 4), futures)
+    with HostSyncRecorder() as rec:
+        out = est.losses(*args, generator=g)
+        out["total"].backward()
+    assert rec.events == [], rec.events[:3]
+    assert out["nce_short_samples"].item() == 16 and out["nce_long_samples"].item() == 16
+    # which rows enter: only valid ones, each about equally often
+    counts = torch.zeros(B)
+    for _ in range(400):
+        keys = torch.rand(B, generator=g).masked_fill(~valid_long, 2.0)
+        counts[keys.topk(16, largest=False, sorted=False).indices] += 1
+    assert (counts[~valid_long] == 0).all()
+    share = counts[valid_long] / 400
+    expected = 16 / int(valid_long.sum())
+    assert (share - expected).abs().max() < 0.12
 
 
 # --- config -----------------------------------------------------------------------------------

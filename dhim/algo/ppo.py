@@ -107,9 +107,11 @@ class DHPPO(PPO):
         if est_module is not None:
             est_ids = {id(p) for p in est_module.parameters()}
             ppo_params = [p for p in chain(self.actor.parameters(), self.critic.parameters()) if id(p) not in est_ids]
-            self.optimizer = resolve_optimizer(optimizer)(ppo_params, lr=learning_rate)  # type: ignore
+            opt_cls = resolve_optimizer(optimizer)
+            self.optimizer = opt_cls(ppo_params, lr=learning_rate, **_fused(opt_cls))  # type: ignore
             self.estimator_optimizer = torch.optim.Adam(
-                [p for p in est_module.parameters() if p.requires_grad], lr=cfg.learning_rate
+                [p for p in est_module.parameters() if p.requires_grad], lr=cfg.learning_rate,
+                **_fused(torch.optim.Adam),
             )
             self._check_storage()
 
@@ -150,13 +152,13 @@ class DHPPO(PPO):
         if self.estimator is None:
             return super().update()
         data = self._rollout_tensors()  # views: PPO's clear() leaves the rollout's tensors in place
-        kl_stats = {"kl_before_ppo": self._kl(data["old_dist"], self._distribution_params(data))}
+        stats = {"kl_before_ppo": self._kl(data["old_dist"], self._distribution_params(data))}
         loss_dict = super().update()
         after_ppo = self._distribution_params(data)
-        kl_stats["kl_ppo"] = self._kl(data["old_dist"], after_ppo)
-        loss_dict.update(self.update_estimator(data))
-        kl_stats["kl_estimator"] = self._kl(after_ppo, self._distribution_params(data))
-        loss_dict.update({k: v.item() for k, v in kl_stats.items()})
+        stats["kl_ppo"] = self._kl(data["old_dist"], after_ppo)
+        stats.update(self._update_estimator(data))
+        stats["kl_estimator"] = self._kl(after_ppo, self._distribution_params(data))
+        loss_dict.update(_to_floats(stats))  # one host read for all of them
         return loss_dict
 
     def _distribution_params(self, data: dict) -> tuple[torch.Tensor, ...]:
@@ -194,13 +196,18 @@ class DHPPO(PPO):
 
         Returns the mean losses over its minibatches and the pre-update estimate MSEs.
         """
+        return _to_floats(self._update_estimator(data))
+
+    def _update_estimator(self, data: dict | None = None) -> dict[str, torch.Tensor]:
+        """``update_estimator`` with its statistics left on the device (0-d tensors): the whole
+        update queues without a host read (no ``.item()``, no data-dependent shapes)."""
         assert self.estimator is not None and self.estimator_optimizer is not None
         cfg, st, est = self.estimator_cfg, self.storage, self.estimator
         data = self._rollout_tensors() if data is None else data
         num_envs = st.num_envs
         batch_size = st.num_transitions_per_env * num_envs
         mini_batch_size = batch_size // cfg.num_mini_batches
-        stats: dict[str, float] = {}
+        stats: dict[str, torch.Tensor] = {}
 
         # Out-of-sample error: the estimator as the policy used it while collecting this rollout.
         with torch.no_grad():
@@ -209,14 +216,14 @@ class DHPPO(PPO):
                 sl = slice(start, start + mini_batch_size)
                 estimates, _ = est(data["short"][sl], data["long"][sl])
                 sq_err += (estimates - data["target"][sl]).square().sum(dim=0)
-            mse = (sq_err / batch_size).tolist()
-        for name, value in zip(ESTIMATE_NAMES, mse):
-            stats[f"mse_{name}"] = value
+            mse = sq_err / batch_size
+        for i, name in enumerate(ESTIMATE_NAMES):
+            stats[f"mse_{name}"] = mse[i]
         for branch in cfg.branches:
-            stats[f"est_valid_{branch}"] = data[f"valid_{branch}"].float().mean().item()
+            stats[f"est_valid_{branch}"] = data[f"valid_{branch}"].float().mean()
 
         terms = {"est_reg": "reg", "est_total": "total", **{f"est_nce_{b}": f"nce_{b}" for b in cfg.branches}}
-        sums = {k: torch.zeros((), device=self.device) for k in terms}  # summed on device, one sync at the end
+        sums = {k: torch.zeros((), device=self.device) for k in terms}  # summed on device
         num_updates = 0
         for _ in range(cfg.num_epochs):
             perm = torch.randperm(cfg.num_mini_batches * mini_batch_size, device=self.device)
@@ -241,7 +248,7 @@ class DHPPO(PPO):
         # Frame statistics: once per update over the whole rollout, as rsl-rl's normalizers.
         if est.training:
             est.update_normalization(data["frames"])
-        stats.update({k: v.item() / num_updates for k, v in sums.items()})
+        stats.update({k: v / num_updates for k, v in sums.items()})
         return stats
 
     def reduce_estimator_gradients(self) -> None:
@@ -284,3 +291,17 @@ class DHPPO(PPO):
             self.estimator_optimizer.load_state_dict(loaded_dict["estimator_optimizer_state_dict"])
         self.loaded_config = loaded_dict.get("config")
         return load_iteration
+
+
+def _fused(opt_cls: type) -> dict:
+    """``fused=True`` for torch's Adam/AdamW (one kernel for all parameters instead of a few per
+    tensor; the same update rule), nothing for optimizers without a fused implementation."""
+    return {"fused": True} if opt_cls in (torch.optim.Adam, torch.optim.AdamW) else {}
+
+
+def _to_floats(stats: dict[str, torch.Tensor]) -> dict[str, float]:
+    """0-d tensors -> floats with one host read (one stack, one ``tolist``)."""
+    if not stats:
+        return {}
+    values = torch.stack([v.detach().float().reshape(()) for v in stats.values()]).tolist()
+    return dict(zip(stats.keys(), values))

@@ -6,6 +6,7 @@ from dhim.estimator.losses import (
     future_mask,
     gather_future,
     info_nce,
+    info_nce_masked,
     per_estimate_mse,
     regression_loss,
 )
@@ -21,6 +22,7 @@ __all__ = [
     "future_mask",
     "gather_future",
     "info_nce",
+    "info_nce_masked",
     "per_estimate_mse",
     "regression_loss",
     "z_dim_of",

@@ -44,6 +44,27 @@ def info_nce(latent: torch.Tensor, target: torch.Tensor, tau: float) -> torch.Te
     return F.cross_entropy(logits, labels)
 
 
+def info_nce_masked(latent: torch.Tensor, target: torch.Tensor, valid: torch.Tensor, tau: float) -> torch.Tensor:
+    """``info_nce`` over the rows where ``valid`` is True, with shapes that do not depend on it.
+
+    Equal to ``info_nce(latent[valid], target[valid], tau)`` (each valid row's negatives are the
+    other valid rows' targets; invalid rows are neither anchors nor negatives), and 0 when fewer
+    than two rows are valid (one sample is its own only candidate). Nothing here reads a value
+    on the host (no ``nonzero``, no boolean indexing), so on CUDA it queues without waiting.
+    """
+    if latent.shape != target.shape or latent.dim() != 2 or valid.shape != latent.shape[:1]:
+        raise ValueError(f"info_nce_masked: latent {tuple(latent.shape)}, target {tuple(target.shape)} "
+                         f"must be (B, D) and valid {tuple(valid.shape)} (B,)")
+    logits = F.normalize(latent, dim=-1) @ F.normalize(target, dim=-1).T / tau
+    # invalid columns get a finite, hugely negative logit: exp() of it is exactly 0 next to any
+    # valid one, and rows with no valid column stay finite (their gradient is weighted by 0 below)
+    masked = logits.masked_fill(~valid.unsqueeze(0), -1.0e9)
+    per_row = torch.logsumexp(masked, dim=-1) - logits.diagonal()
+    w = valid.to(logits.dtype)
+    n = w.sum()
+    return torch.where(n >= 2, (per_row * w).sum() / n.clamp(min=1.0), logits.new_zeros(()))
+
+
 def future_mask(dones: torch.Tensor, delta: int) -> torch.Tensor:
     """[T, N] bool: True where o_{t+δ} exists in the rollout and lies in the same episode as o_t.
 

@@ -149,18 +149,22 @@ class DualHorizonEstimator(nn.Module):
         out["reg"] = L.regression_loss(estimates, est_target)
         out["mse"] = L.per_estimate_mse(estimates.detach(), est_target)
         total = cfg.lambda_reg * out["reg"]
+        batch = estimates.shape[0]
+        keep = min(batch, cfg.infonce_max_batch)
         for branch in self.branches:
             frames, valid = futures[branch]
-            rows = valid.nonzero().squeeze(-1)
-            if rows.numel() > cfg.infonce_max_batch:
-                pick = torch.randperm(rows.numel(), device=rows.device, generator=generator)
-                rows = rows[pick[: cfg.infonce_max_batch]]
-            if rows.numel() >= 2:
-                nce = L.info_nce(latents[branch][rows], self.target(frames[rows]), cfg.tau)
-            else:  # one sample is its own only candidate: the loss is exactly 0
-                nce = estimates.new_zeros(())
+            if keep < batch:
+                # a uniformly random subset of `keep` valid rows, with a fixed shape: random keys,
+                # invalid rows' keys above every valid one's, the `keep` smallest (when fewer rows
+                # are valid, all of them plus invalid ones that the mask then leaves out)
+                keys = torch.rand(batch, device=valid.device, generator=generator).masked_fill(~valid, 2.0)
+                rows = keys.topk(keep, largest=False, sorted=False).indices
+                lat, tgt, ok = latents[branch][rows], frames[rows], valid[rows]
+            else:
+                lat, tgt, ok = latents[branch], frames, valid
+            nce = L.info_nce_masked(lat, self.target(tgt), ok, cfg.tau)
             out[f"nce_{branch}"] = nce
-            out[f"nce_{branch}_samples"] = torch.tensor(float(rows.numel()))
+            out[f"nce_{branch}_samples"] = ok.sum().to(estimates.dtype)
             total = total + cfg.lambda_nce(branch) * nce
         out["total"] = total
         return out
