@@ -6,6 +6,8 @@
 #   bash dev/gpu_train.sh poll SEC             wait SEC s, show progress, copy the latest checkpoint to $OUT
 #   bash dev/gpu_train.sh finish SEC [EVAL...] wait up to SEC s for the run to stop (SIGTERM after), copy
 #                                             checkpoint + events + log, then Table I on the GPU
+#   bash dev/gpu_train.sh bench SEC [N...]     bench.py at N worlds (default 4096), curriculum, every mode,
+#                                             Menagerie then fast contact settings, within SEC s -> $OUT/bench.jsonl
 # Resume a committed checkpoint: start MIN resume=checkpoints/lunar_pronk_dual.pt
 # MUJOCO_GL stays unset: the GPU host has no libEGL (render on the CPU machine instead).
 set -uo pipefail
@@ -51,5 +53,17 @@ finish)
       | grep -v '^ \|^)\|Model\|^(' | tail -n 60
   [ -f /tmp/eval/table1.md ] && cp /tmp/eval/table1.md /tmp/eval/table1.csv "$OUT/"
   ls -la "$OUT"
+  ;;
+bench)
+  sec=$2; shift 2; ns=("${@:-4096}")
+  nvidia-smi --query-gpu=name --format=csv,noheader | tee "$OUT/card.txt"
+  [ -d ~/.cache/warp ] || { [ -f .devcache/warpcache.tar.xz ] && { mkdir -p ~/.cache/warp; tar xJf .devcache/warpcache.tar.xz -C ~/.cache/warp; }; }
+  t0=$(date +%s)
+  for fast in 0 1; do
+    left=$(( sec - ($(date +%s) - t0) )); [ "$left" -gt 20 ] || break
+    simargs=(); [ "$fast" = 1 ] && simargs=(--sim "${FAST[@]#task.sim.}")
+    timeout "$left" python scripts/bench.py --num-envs "${ns[@]}" --terrain curriculum --mode physics env policy ppo \
+        "${simargs[@]}" 2>/dev/null | tee -a "$OUT/bench.jsonl"
+  done
   ;;
 esac
