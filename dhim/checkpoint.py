@@ -97,3 +97,29 @@ def config_for_resume(cfg: DictConfig, ckpt_path: str, overrides: list[str] | No
             saved[key] = cfg[key]
     saved.resume = cfg.resume
     return saved
+
+
+
+# ==================================================================== migration: reward scales
+# (issue 17) The reward's old layout -> today's: g_moon_mps2 goes (the task's gravity,
+# task.sim.gravity_mps2, is the one source). Explicit h_stance_m / h_thr_m stay: valid overrides.
+
+
+def migrate_reward_scales(cfg: dict) -> dict:
+    """A run config with the old reward keys in today's layout; idempotent. An old
+    ``reward.g_moon_mps2`` must equal ``task.sim.gravity_mps2`` (it always did), else the
+    config cannot be represented today."""
+    reward = cfg.get("reward") if isinstance(cfg, dict) else None
+    if not isinstance(reward, dict) or "g_moon_mps2" not in reward:
+        return cfg
+    reward = dict(reward)
+    g_moon = reward.pop("g_moon_mps2")
+    g_task = ((cfg.get("task") or {}).get("sim") or {}).get("gravity_mps2", 1.62)
+    if float(g_moon) != float(g_task):
+        raise ConfigError(f"this checkpoint's reward.g_moon_mps2 ({g_moon}) differs from its task.sim.gravity_mps2 "
+                          f"({g_task}); today v_thr uses the task's gravity, so it cannot be loaded as it was trained")
+    return {**cfg, "reward": reward}
+
+
+CONFIG_MIGRATIONS.append(migrate_reward_scales)
+# ================================================================ end migration: reward scales

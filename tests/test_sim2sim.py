@@ -201,7 +201,7 @@ def test_bookkeeping_counts_jumps_and_landings_like_the_env():
     T = len(h)
     roll, pitch = rng.normal(0, 0.2, T), rng.normal(0, 0.2, T)
     ns = SimpleNamespace(
-        cfg=SimpleNamespace(reward=SimpleNamespace(h_thr_m=h_thr),
+        h_thr_m=h_thr, cfg=SimpleNamespace(reward=SimpleNamespace(h_thr_m=h_thr),
                             landing=SimpleNamespace(min_air_steps=5, roll_pitch_tol_rad=0.25)),
         in_flight=torch.zeros(1, dtype=torch.bool), apex_h=torch.zeros(1), spawn_flight=torch.zeros(1, dtype=torch.bool),
         jump_count=torch.zeros(1), apex_err_sum=torch.zeros(1), h_cmd=torch.full((1,), h_cmd),

@@ -3,7 +3,7 @@
 # scripts/matrix_eval.py --set suspension.pulley_friction_n=0 ...
 
 suspension:                       # cable from the trunk harness over a 2:1 pulley to a counterweight
-  target_gravity_mps2: 1.62       # the Moon
+  target_gravity_mps2: null       # null: the policy's task gravity (task.sim.gravity_mps2, the Moon's 1.62)
   earth_gravity_mps2: 9.81        # the lab
   counterweight_kg: null          # null: m (1 - g/g_earth) / 2 for the MJCF's mass (12.45 kg -> 5.20 kg)
   pulley_height_m: 2.5            # ceiling pulley above the belt surface

@@ -6,9 +6,10 @@
 # best-paid behaviour, shown on scripted behaviours through the real env
 # (python scripts/reward_check.py; tests/test_reward_behaviours.py): stand ~50/s, pronk ~96/s.
 gated: true
-g_moon_mps2: 1.62
-h_stance_m: 0.28
-h_thr_m: 0.36
+# g_moon is the task's gravity (task.sim.gravity_mps2). h_stance and h_thr come from the MJCF
+# (dhim.envs.config.derived_heights: 0.28 and 0.36 m for our A1); a number here overrides one.
+h_stance_m: null    # CoM height in the stance keyframe, to the cm
+h_thr_m: null       # CoM height with the legs fully extended (0.342) + 1 cm, rounded up to the cm
 alpha: 0.5
 w_v: 1.0            # velocity tracking exp(-k_v (v_x - v_x_cmd)^2): at most 50 per second, the ceiling of any ground-bound behaviour
 k_v: 4.0

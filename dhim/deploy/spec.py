@@ -149,7 +149,7 @@ def build_spec(env_cfg, onnx_file: str, input_names: list[str], output_names: li
             "episode_length_s": env_cfg.episode_length_s,
             "termination": to_dict(env_cfg.termination),
             "landing": to_dict(env_cfg.landing),
-            "h_thr_m": env_cfg.reward.h_thr_m,
+            "h_thr_m": env_cfg.task_heights()[1],
             "spawn": to_dict(env_cfg.spawn),
         },
         "terrain": to_dict(env_cfg.terrain),

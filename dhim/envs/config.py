@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from dhim.sim.config import SimCfg
@@ -66,15 +67,37 @@ class ObsCfg:
             raise ConfigError(f"{path}.scan_points must be >= 1")
 
 
+#: h_thr's margin above the CoM height with the legs fully extended [m]
+H_THR_MARGIN_M = 0.01
+
+
+def derived_heights(robot_xml: str) -> tuple[float, float]:
+    """(h_stance, h_thr) [m] of the task, from the robot's MJCF (``robot_com_heights``: the CoM
+    above the lowest sole, in the ``stance`` keyframe and with the legs fully extended):
+
+    - h_stance = the stance keyframe's CoM height, rounded to the cm (our A1: 0.2836 -> 0.28);
+    - h_thr = the fully-extended CoM height + H_THR_MARGIN_M, rounded up to the cm (our A1:
+      0.3422 + 0.01 -> 0.36): a push-off, however far it extends the legs, stays "near the
+      ground" (G = 1), and only a flight goes above h_thr.
+
+    The cm rounding keeps these two the round numbers the reward was tuned with (the exact
+    0.2836 would move v_thr by ~1 %); a change of the MJCF that moves them by a cm shows."""
+    from dhim.sim.model import robot_com_heights
+
+    stance, extended = robot_com_heights(robot_xml)
+    return round(stance, 2), math.ceil(round((extended + H_THR_MARGIN_M) * 100.0, 6)) / 100.0
+
+
 @dataclass
 class RewardCfg:
     """The phase-gated reward (SPEC §4). ``gated: false`` is the paper's "w/o Phase Reward"
     ablation: the same terms, every stage term active at every step (weights 1)."""
 
     gated: bool = True
-    g_moon_mps2: float = 1.62  #: g in v_thr (nominal lunar gravity, not the randomized one)
-    h_stance_m: float = 0.28  #: CoM height standing at the nominal pose (measured on our MJCF)
-    h_thr_m: float = 0.36  #: near-ground flag G = 1[h <= h_thr]; legs fully extended put the CoM at ~0.345
+    #: CoM height standing at the nominal pose; null = derived from the MJCF (derived_heights)
+    h_stance_m: float | None = None
+    #: near-ground flag G = 1[h <= h_thr], and what counts as a jump; null = derived from the MJCF
+    h_thr_m: float | None = None
     alpha: float = 0.5
     w_v: float = 1.0
     k_v: float = 4.0
@@ -97,8 +120,8 @@ class RewardCfg:
     termination: float = 0.0  #: added on a failure (not on a time-out); the paper has none
 
     def validate(self, path: str) -> None:
-        if self.h_thr_m <= 0 or self.h_stance_m <= 0:
-            raise ConfigError(f"{path}: h_thr_m and h_stance_m must be > 0")
+        if any(h is not None and h <= 0 for h in (self.h_thr_m, self.h_stance_m)):
+            raise ConfigError(f"{path}: h_thr_m and h_stance_m must be > 0 (or null: derived from the MJCF)")
         if self.delta_h_m < 0 or self.k_v < 0 or self.k_z < 0:
             raise ConfigError(f"{path}: delta_h_m, k_v and k_z must be >= 0")
         if self.apex_sigma_m <= 0:
@@ -223,6 +246,15 @@ class EnvCfg:
     domain_rand: DomainRandCfg = field(default_factory=DomainRandCfg)
     spawn: SpawnCfg = field(default_factory=SpawnCfg)
     landing: LandingCfg = field(default_factory=LandingCfg)
+
+    def task_heights(self) -> tuple[float, float]:
+        """(h_stance_m, h_thr_m): ``reward.h_stance_m`` / ``reward.h_thr_m`` where set, else
+        derived from the robot's MJCF (``derived_heights``)."""
+        rc = self.reward
+        if rc.h_stance_m is not None and rc.h_thr_m is not None:
+            return rc.h_stance_m, rc.h_thr_m
+        h_stance, h_thr = derived_heights(self.sim.robot_xml)
+        return (h_stance if rc.h_stance_m is None else rc.h_stance_m, h_thr if rc.h_thr_m is None else rc.h_thr_m)
 
     def validate(self, path: str = "") -> None:
         if self.num_envs < 1:

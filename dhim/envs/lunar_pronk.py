@@ -65,6 +65,11 @@ class LunarPronkEnv(VecEnv):
 
         # constants
         self.default_q = torch.tensor(cfg.default_joint_pos, device=dev)
+        #: the task's physical constants, each from its one source: g of v_thr and of the critic's
+        #: gravity scale (task.sim.gravity_mps2, the Moon's), h_stance and h_thr (the MJCF's
+        #: stance keyframe and kinematics, unless reward.h_stance_m / h_thr_m override them)
+        self.g_nominal_mps2 = self._nominal_gravity_mps2()
+        self.h_stance_m, self.h_thr_m = cfg.task_heights()
         s = self.sim
         self.foot_geoms = torch.tensor(s.foot_geoms, device=dev)
         bad_geoms = [g for c in cfg.termination.contact_classes for g in s.geoms_by_class[c] if g in s.colliding_geoms]
@@ -140,6 +145,10 @@ class LunarPronkEnv(VecEnv):
         self.reset()
 
     # ------------------------------------------------------------------ helpers
+    def _nominal_gravity_mps2(self) -> float:
+        """The task's nominal gravity: the worlds' gravity without DR (task.sim.gravity_mps2)."""
+        return float(self.cfg.sim.gravity_mps2)
+
     def _rand(self, lo: float, hi: float, *shape: int) -> torch.Tensor:
         return lo + (hi - lo) * torch.rand(*shape, device=self.device, generator=self.gen)
 
@@ -260,7 +269,7 @@ class LunarPronkEnv(VecEnv):
     # ------------------------------------------------------------------ jumps
     def _update_jumps(self):
         self.in_flight, self.apex_h, jump_ended = R.jump_tracker_step(
-            self.in_flight, self.apex_h, self.com_height, self.cfg.reward.h_thr_m)
+            self.in_flight, self.apex_h, self.com_height, self.h_thr_m)
         jump_ended = jump_ended & ~self.spawn_flight
         self.spawn_flight = self.spawn_flight & self.in_flight
         self.jump_count = self.jump_count + jump_ended.float()
@@ -283,9 +292,8 @@ class LunarPronkEnv(VecEnv):
     # ------------------------------------------------------------------ reward
     def phase(self):
         """(v_thr, G, I_up, I_down) of the current state."""
-        rc = self.cfg.reward
-        v_thr = R.takeoff_velocity_threshold(self.h_cmd, rc.h_stance_m, rc.g_moon_mps2, rc.alpha)
-        g, up, down = R.phase_indicators(self.com_height, self.v_z, rc.h_thr_m, v_thr)
+        v_thr = R.takeoff_velocity_threshold(self.h_cmd, self.h_stance_m, self.g_nominal_mps2, self.cfg.reward.alpha)
+        g, up, down = R.phase_indicators(self.com_height, self.v_z, self.h_thr_m, v_thr)
         return v_thr, g, up, down
 
     def _reward(self, jump_ended: torch.Tensor, terminated: torch.Tensor) -> torch.Tensor:
@@ -443,7 +451,7 @@ class LunarPronkEnv(VecEnv):
         z = ground + stance_z + sc.height_offset_m + self._noise_drop_m
         # in the air: the CoM at h_cmd above the terrain under it (and still no foot inside it)
         air = self._rand(0.0, 1.0, n) < sc.air_fraction
-        z_air = under_com + stance_z + (self.h_cmd - cfg.reward.h_stance_m).clamp(min=0.0)
+        z_air = under_com + stance_z + (self.h_cmd - self.h_stance_m).clamp(min=0.0)
         z = torch.where(air, torch.maximum(z, z_air), z)
         qpos = self.sim.stance_qpos_t.expand(n, -1).clone()
         qpos[:, 0:2] = xy
@@ -497,12 +505,12 @@ class LunarPronkEnv(VecEnv):
         yaw_q = yaw_quat(heading(self.base_quat))
         pts = self.com_w.unsqueeze(1) + quat_rotate(yaw_q.unsqueeze(1).expand(-1, self.scan_offsets.shape[0], -1),
                                                     self.scan_offsets.unsqueeze(0).expand(self.num_envs, -1, -1))
-        scan = (self.com_w[:, 2:3] - self.sim.heights.height_at(pts[..., :2]) - self.cfg.reward.h_stance_m).clamp(-1.0, 1.0)
+        scan = (self.com_w[:, 2:3] - self.sim.heights.height_at(pts[..., :2]) - self.h_stance_m).clamp(-1.0, 1.0)
         critic = torch.cat([
             clean,
             self.base_lin_vel_b * oc.lin_vel_scale,
             self.com_height.unsqueeze(-1),
-            (self.gravity_mps2 / self.cfg.reward.g_moon_mps2).unsqueeze(-1),
+            (self.gravity_mps2 / self.g_nominal_mps2).unsqueeze(-1),
             self.disturb_force * 0.1,
             self.friction.unsqueeze(-1),
             self.foot_contact.float(),

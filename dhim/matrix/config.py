@@ -16,6 +16,8 @@ from dhim.utils.config import ConfigError
 class SuspensionCfg:
     """Cable from the trunk harness over a 2:1 pulley block to a counterweight.
 
+    - ``target_gravity_mps2``: the gravity the testbed emulates; null = the task's
+      (``task.sim.gravity_mps2`` of the policy's config, the Moon's 1.62: one source).
     - ``counterweight_kg``: null = sized by the law m_cw = m (1 - g/g_earth) / 2 for the
       robot's mass in the MJCF (12.45 kg -> 5.20 kg for g = 1.62).
     - ``pulley_height_m``: ceiling pulley 2.5 m above the belt surface: a lab crane rail over a
@@ -38,7 +40,7 @@ class SuspensionCfg:
       an end stop (a joint limit).
     """
 
-    target_gravity_mps2: float = 1.62
+    target_gravity_mps2: float | None = None
     earth_gravity_mps2: float = 9.81
     counterweight_kg: float | None = None
     pulley_height_m: float = 2.5
@@ -52,7 +54,7 @@ class SuspensionCfg:
     pulley_inertia_kg: float = 0.1
 
     def validate(self, path: str = "suspension") -> None:
-        if not 0.0 <= self.target_gravity_mps2 <= self.earth_gravity_mps2:
+        if self.target_gravity_mps2 is not None and not 0.0 <= self.target_gravity_mps2 <= self.earth_gravity_mps2:
             raise ConfigError(f"{path}.target_gravity_mps2 must be in [0, earth_gravity_mps2]")
         if self.counterweight_kg is not None and self.counterweight_kg < 0:
             raise ConfigError(f"{path}.counterweight_kg must be >= 0 or null")

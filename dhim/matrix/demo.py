@@ -58,8 +58,8 @@ def tension_demo(mcfg: MatrixCfg | None = None, duration_s: float = 8.0, settle_
     from dhim.sim.simulator import Simulator
 
     mcfg = mcfg or MatrixCfg()
-    scene = MatrixScene(mcfg)
     base = sim_cfg or SimCfg()
+    scene = MatrixScene(mcfg, task_gravity_mps2=base.gravity_mps2)
     dec = base.decimation
     sim = Simulator(dataclasses.replace(base, decimation=1), nworld=len(MOTIONS), device=device, spec_hook=scene.spec_hook)
     rig = MatrixRig(scene, sim)

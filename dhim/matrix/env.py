@@ -78,7 +78,9 @@ class MatrixEnv(LunarPronkEnv):
     def __init__(self, env_cfg: EnvCfg, mcfg: MatrixCfg, trials: Trials, terrain, device: str | None = None):
         mcfg.validate()
         self.mcfg = mcfg
-        self.scene = MatrixScene(mcfg, env_cfg.sim.robot_xml, env_cfg.sim.terrain_friction)
+        # the testbed emulates the gravity the policy was trained for (unless the MATRIX config sets one)
+        self.scene = MatrixScene(mcfg, env_cfg.sim.robot_xml, env_cfg.sim.terrain_friction,
+                                 task_gravity_mps2=env_cfg.sim.gravity_mps2)
         self._trials_host = trials
         self._virtual = terrain
         self._matrix_ready = False
@@ -86,6 +88,10 @@ class MatrixEnv(LunarPronkEnv):
                          spec_hook=self.scene.spec_hook)
 
     # ------------------------------------------------------------------ setup
+    def _nominal_gravity_mps2(self) -> float:
+        """The task's gravity is the one the testbed emulates (its physics runs at g_earth)."""
+        return self.scene.target_gravity_mps2
+
     def _setup_matrix(self) -> None:
         n, dev = self.num_envs, self.device
         self.trials = self._trials_host.to(dev)

@@ -35,6 +35,7 @@ import numpy as np
 
 from dhim.matrix.config import MatrixCfg
 from dhim.matrix.twin import counterweight_mass
+from dhim.sim.config import SimCfg
 from dhim.sim.model import TERRAIN_GEOM, TERRAIN_GROUP, resolve_path
 
 PLATFORM_BODY = "matrix_platform"
@@ -71,15 +72,22 @@ class MatrixScene:
     """Geometry and sizing of the testbed for one robot; ``spec_hook`` builds it into an MjSpec.
 
     ``robot_mass_kg`` is the suspended mass (the robot; the harness is massless here), from
-    the MJCF; ``counterweight_kg`` the configured mass or the 2:1 law's.
+    the MJCF; ``counterweight_kg`` the configured mass or the 2:1 law's;
+    ``target_gravity_mps2`` the gravity emulated: ``suspension.target_gravity_mps2`` if set,
+    else ``task_gravity_mps2`` (the policy's ``task.sim.gravity_mps2``), else SimCfg's default.
     """
 
-    def __init__(self, cfg: MatrixCfg, robot_xml: str = "assets/a1/a1.xml", terrain_friction: float = 0.8):
+    def __init__(self, cfg: MatrixCfg, robot_xml: str = "assets/a1/a1.xml", terrain_friction: float = 0.8,
+                 task_gravity_mps2: float | None = None):
         cfg.validate()
         self.cfg = cfg
         s = cfg.suspension
+        g = s.target_gravity_mps2
+        if g is None:
+            g = SimCfg.gravity_mps2 if task_gravity_mps2 is None else task_gravity_mps2
+        self.target_gravity_mps2 = float(g)
         self.robot_mass_kg = robot_mass(robot_xml)
-        self.counterweight_kg = (counterweight_mass(self.robot_mass_kg, s.target_gravity_mps2, s.earth_gravity_mps2)
+        self.counterweight_kg = (counterweight_mass(self.robot_mass_kg, self.target_gravity_mps2, s.earth_gravity_mps2)
                                  if s.counterweight_kg is None else float(s.counterweight_kg))
         self.g_earth = float(s.earth_gravity_mps2)
         p = cfg.platform
@@ -191,7 +199,7 @@ class MatrixScene:
     def describe(self) -> str:
         s = self.cfg.suspension
         return (f"MATRIX: robot {self.robot_mass_kg:.2f} kg, counterweight {self.counterweight_kg:.3f} kg "
-                f"(2:1 pulley, target g {s.target_gravity_mps2} m/s^2 -> static effective g "
+                f"(2:1 pulley, target g {self.target_gravity_mps2} m/s^2 -> static effective g "
                 f"{self.effective_gravity_mps2:.3f}), pulley {s.pulley_height_m} m above the belt, "
                 f"cable L_max {self.cable_length_max:.3f} m, friction {s.pulley_friction_n} N, "
                 f"tilt <= {self.cfg.platform.max_tilt_deg} deg at <= {self.cfg.platform.max_rate_dps} deg/s, "

@@ -29,18 +29,20 @@ from __future__ import annotations
 
 import torch
 
+from dhim.sim.config import SimCfg
+
 G_EARTH = 9.81  #: m/s^2, the testbed's gravity
-G_MOON = 1.62  #: m/s^2
 
 
 # ------------------------------------------------------------------ counterweight sizing
-def counterweight_mass(robot_mass_kg: float, target_gravity_mps2: float = G_MOON,
+def counterweight_mass(robot_mass_kg: float, target_gravity_mps2: float = SimCfg.gravity_mps2,
                        earth_gravity_mps2: float = G_EARTH) -> float:
     """Counterweight that leaves ``robot_mass_kg`` at ``target_gravity_mps2`` through a 2:1
     pulley block: the block doubles the cable tension m_cw g_earth into an upward pull of
     2 m_cw g_earth on the harness, so m g_earth - 2 m_cw g_earth = m g_target, i.e.
     m_cw = m (1 - g_target / g_earth) / 2. For g_target = g_earth / 6 this is the paper's
-    5/12 m (the Moon's 1.62 m/s^2 is g_earth / 6.06: 0.4174 m, not exactly 5/12 = 0.4167 m)."""
+    5/12 m (the Moon's 1.62 m/s^2 is g_earth / 6.06: 0.4174 m, not exactly 5/12 = 0.4167 m).
+    Default target: the task's gravity (SimCfg.gravity_mps2, the Moon's)."""
     if robot_mass_kg <= 0:
         raise ValueError(f"robot mass must be > 0, got {robot_mass_kg}")
     if not 0.0 <= target_gravity_mps2 <= earth_gravity_mps2:

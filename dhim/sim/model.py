@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -53,6 +54,55 @@ def resolve_path(path: str) -> Path:
     if not p.is_file():
         raise FileNotFoundError(f"robot MJCF not found: {p} (sim.robot_xml={path!r})")
     return p
+
+
+@functools.lru_cache(maxsize=8)
+def robot_com_heights(robot_xml: str) -> tuple[float, float]:
+    """(stance, extended) [m]: heights of the robot's CoM above its lowest foot's sole, trunk
+    level, by the C engine's kinematics on the MJCF alone (no terrain, no sim options).
+
+    - stance: in the MJCF's ``stance`` keyframe (the nominal pose q-bar).
+    - extended: legs straight down at full knee extension: hips as in the keyframe, every
+      knee at the end of its range nearest to straight, and the one thigh angle (within the
+      thigh's range, the same on every leg) that puts the CoM highest, i.e. the feet under
+      the hips.
+
+    Leg joints are recognised by name (``*_hip_joint``, ``*_thigh_joint``, ``*_calf_joint``),
+    feet by the FOOT_GEOMS names (spheres: the sole is the centre minus the radius)."""
+    m = mujoco.MjModel.from_xml_path(str(resolve_path(robot_xml)))
+    d = mujoco.MjData(m)
+    key = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "stance")
+    if key < 0:
+        raise ValueError(f"{robot_xml}: the MJCF needs a keyframe named 'stance'")
+    root = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "trunk")
+    feet = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g) for g in FOOT_GEOMS]
+    radius = m.geom_size[feet, 0]
+
+    def joints(part: str) -> list[int]:
+        return [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"{leg}_{part}_joint") for leg in LEG_NAMES]
+
+    def com_height(q: np.ndarray) -> float:
+        d.qpos[:] = q
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        return float(d.subtree_com[root, 2] - (d.geom_xpos[feet, 2] - radius).min())
+
+    q0 = np.array(m.key_qpos[key], dtype=np.float64)
+    stance = com_height(q0)
+    q = q0.copy()
+    for j in joints("calf"):
+        lo, hi = m.jnt_range[j]
+        q[m.jnt_qposadr[j]] = lo if abs(lo) < abs(hi) else hi
+    thighs = [m.jnt_qposadr[j] for j in joints("thigh")]
+    lo, hi = m.jnt_range[joints("thigh")[0]]
+
+    def with_thighs(th: float) -> float:
+        q[thighs] = th
+        return com_height(q)
+
+    best = max(np.arange(lo, hi, 0.01), key=with_thighs)  # coarse, then fine around the best
+    extended = max(with_thighs(th) for th in np.arange(best - 0.01, best + 0.01, 1e-4))
+    return stance, extended
 
 
 def _geom_class(g: mujoco.MjsGeom) -> str:
