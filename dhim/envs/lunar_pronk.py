@@ -10,7 +10,9 @@ indexed by the done mask (``episode_extras="indexed"``, rsl-rl's logger syncs an
 
 from __future__ import annotations
 
+import functools
 import math
+import operator
 from dataclasses import replace
 
 import numpy as np
@@ -228,37 +230,73 @@ class LunarPronkEnv(VecEnv):
         return self._obs
 
     def step(self, actions: torch.Tensor):
-        cfg = self.cfg
-        a = actions.clamp(-cfg.clip_actions, cfg.clip_actions)
-        self.last_actions = self.actions
-        self.actions = a
-        self._apply_disturbance()
-        self.sim.step(self.default_q + cfg.action_scale * a)
-        self.episode_length_buf = self.episode_length_buf + 1
-        self.alive_steps = self.alive_steps + 1
-        self._update_state()
-
-        nonfinite, overflow = self.sim.bad_worlds(cfg.termination.max_speed_mps)
-        bad = nonfinite | overflow
-        flags = self.sim.overflow
-        c = self.bad_world_counts
-        self.bad_world_counts = {"nonfinite": c["nonfinite"] + nonfinite.sum(), "overflow": c["overflow"] + overflow.sum(),
-                                 "overflow_rows": c["overflow_rows"] + ((flags & ROW_OVERFLOWS) != 0).sum(),
-                                 "overflow_pool": c["overflow_pool"] + ((flags & POOL_OVERFLOWS) != 0).sum()}
-
-        jump_ended, touchdown, landing_ok = self._update_jumps()
-        terminated = self._terminated() | bad
+        """One policy step. The hooks a scene on top of this task overrides (dhim.matrix's
+        MatrixEnv): _before_physics, _after_physics, _termination_causes, _reward, _after_step."""
+        self.sim.step(self._apply_actions(actions))
+        self._after_physics()
+        bad = self._count_bad_worlds()
+        jump_ended, _, _ = self._update_jumps()
+        phase = self.phase()  # once per step, handed to the reward and the disturbance trigger
+        causes = self._termination_causes(bad)
+        terminated = functools.reduce(operator.or_, causes.values())
         time_out = (self.episode_length_buf >= self.max_episode_length) & ~terminated
         dones = terminated | time_out
-        rew = self._reward(jump_ended, terminated)
+        rew = self._reward(phase, jump_ended, terminated)
         rew = torch.where(bad, torch.zeros_like(rew), torch.nan_to_num(rew, 0.0, 0.0, 0.0))
-        self._trigger_disturbance()
+        self._after_step(phase, dones, time_out, causes)
 
         self.extras = {"time_outs": time_out}
         self._episode_end(dones, time_out)
         self._reset(dones)
         self._compute_obs(reset_mask=dones)
         return self._obs, rew, dones, self.extras
+
+    # ------------------------------------------------------------------ step phases and hooks
+    def _apply_actions(self, actions: torch.Tensor) -> torch.Tensor:
+        """Clip and keep the action, apply what else acts during this step; the joint targets."""
+        cfg = self.cfg
+        a = actions.clamp(-cfg.clip_actions, cfg.clip_actions)
+        self.last_actions = self.actions
+        self.actions = a
+        self._before_physics()
+        return self.default_q + cfg.action_scale * a
+
+    def _before_physics(self) -> None:
+        """Hook: what acts on the worlds during the physics step besides the joint targets
+        (here: the phase-triggered disturbance pulse)."""
+        self._apply_disturbance()
+
+    def _after_physics(self) -> None:
+        """Hook: step counters and the state tensors after the physics step."""
+        self.episode_length_buf = self.episode_length_buf + 1
+        self.alive_steps = self.alive_steps + 1
+        self._update_state()
+
+    def _count_bad_worlds(self) -> torch.Tensor:
+        """(N,) bool: worlds that are non-finite, exploded or overflowed a contact buffer, added
+        to ``bad_world_counts`` (logged under Sim/ by pop_episode_stats)."""
+        nonfinite, overflow = self.sim.bad_worlds(self.cfg.termination.max_speed_mps)
+        flags = self.sim.overflow
+        c = self.bad_world_counts
+        self.bad_world_counts = {"nonfinite": c["nonfinite"] + nonfinite.sum(), "overflow": c["overflow"] + overflow.sum(),
+                                 "overflow_rows": c["overflow_rows"] + ((flags & ROW_OVERFLOWS) != 0).sum(),
+                                 "overflow_pool": c["overflow_pool"] + ((flags & POOL_OVERFLOWS) != 0).sum()}
+        return nonfinite | overflow
+
+    def _termination_causes(self, bad: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Hook: why each world terminates this step, by name ((N,) bool each; a world may
+        have several): trunk/thigh contact, tilt beyond the limit, a bad world (_count_bad_worlds)."""
+        return {
+            "contact": self.sim.in_contact(self._bad_lut).any(-1),
+            "tilt": self.projected_gravity[:, 2] > -math.cos(self.cfg.termination.tilt_limit_rad),
+            "bad_world": bad,
+        }
+
+    def _after_step(self, phase: R.Phase, dones: torch.Tensor, time_out: torch.Tensor,
+                    causes: dict[str, torch.Tensor]) -> None:
+        """Hook: after the reward, before the episode statistics and resets (here: start the
+        disturbance pulses of the worlds that entered a phase)."""
+        self._trigger_disturbance(phase)
 
     def reset(self) -> tuple[TensorDict, dict]:
         mask = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
@@ -290,15 +328,16 @@ class LunarPronkEnv(VecEnv):
         return jump_ended, touchdown, landing_ok
 
     # ------------------------------------------------------------------ reward
-    def phase(self):
+    def phase(self) -> R.Phase:
         """(v_thr, G, I_up, I_down) of the current state."""
         v_thr = R.takeoff_velocity_threshold(self.h_cmd, self.h_stance_m, self.g_nominal_mps2, self.cfg.reward.alpha)
         g, up, down = R.phase_indicators(self.com_height, self.v_z, self.h_thr_m, v_thr)
-        return v_thr, g, up, down
+        return R.Phase(v_thr, g, up, down)
 
-    def _reward(self, jump_ended: torch.Tensor, terminated: torch.Tensor) -> torch.Tensor:
+    def _reward(self, phase: R.Phase, jump_ended: torch.Tensor, terminated: torch.Tensor) -> torch.Tensor:
+        """Hook: this step's reward (N,); the terms by name in ``reward_terms``."""
         rc = self.cfg.reward
-        v_thr, g, up, down = self._phase = self.phase()  # reused by the disturbance trigger
+        v_thr, g, up, down = phase
         if rc.gated:
             w_takeoff, w_flight, w_land = R.phase_weights(g, up, down)
         else:
@@ -325,19 +364,12 @@ class LunarPronkEnv(VecEnv):
         self.reward_terms = terms
         return total
 
-    # ------------------------------------------------------------------ terminations
-    def _terminated(self) -> torch.Tensor:
-        bad_contact = self.sim.in_contact(self._bad_lut).any(-1)
-        tilt = self.projected_gravity[:, 2] > -math.cos(self.cfg.termination.tilt_limit_rad)
-        return bad_contact | tilt
-
     # ------------------------------------------------------------------ disturbances
-    def _trigger_disturbance(self) -> None:
+    def _trigger_disturbance(self, phase: R.Phase) -> None:
         """Start a pulse when a world enters the takeoff or landing phase (rising edge of its
         phase weight), with the configured probability, unless one is running."""
         dc = self.cfg.sim2real.disturbance
-        v_thr, g, up, down = self._phase  # this step's phase, computed by _reward
-        w_takeoff, _, w_land = R.phase_weights(g, up, down)
+        w_takeoff, _, w_land = phase.weights
         entered = torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
         if dc.on_takeoff:
             entered |= (w_takeoff > 0.5) & (self.prev_w_takeoff < 0.5)

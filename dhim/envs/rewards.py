@@ -7,6 +7,8 @@ h_thr = near-ground threshold, v_thr = alpha * sqrt(2 g_moon (h_cmd - h_stance))
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import torch
 
 
@@ -27,6 +29,20 @@ def phase_indicators(h: torch.Tensor, v_z: torch.Tensor, h_thr: float, v_thr: to
 def phase_weights(g: torch.Tensor, up: torch.Tensor, down: torch.Tensor):
     """(w_takeoff, w_flight, w_land) = (G I_up, 1 - G, G I_down)."""
     return g * up, 1.0 - g, g * down
+
+
+class Phase(NamedTuple):
+    """One step's phase: v_thr and the indicators (G, I_up, I_down), float tensors (N,)."""
+
+    v_thr: torch.Tensor
+    g: torch.Tensor
+    up: torch.Tensor
+    down: torch.Tensor
+
+    @property
+    def weights(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """The gated stage weights (w_takeoff, w_flight, w_land) = (G I_up, 1 - G, G I_down)."""
+        return phase_weights(self.g, self.up, self.down)
 
 
 def velocity_tracking(v_x: torch.Tensor, v_x_cmd: torch.Tensor, k_v: float) -> torch.Tensor:

@@ -17,7 +17,6 @@ the deck's centre heading along the belt, and "the robot left the treadmill" is 
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import torch
 
@@ -31,6 +30,10 @@ from dhim.terrain.config import TerrainCfg
 
 #: why a trial ended (``trial_reason`` codes)
 REASONS = ("running", "time_out", "contact", "tilt", "off_deck", "nonfinite")
+#: the termination causes (LunarPronkEnv._termination_causes + off_deck) as trial reasons, and
+#: which one a trial is recorded under when several hold (the last of these that holds)
+_REASON_OF_CAUSE = {"off_deck": "off_deck", "tilt": "tilt", "contact": "contact", "bad_world": "nonfinite"}
+_REASON_PRIORITY = ("off_deck", "tilt", "contact", "bad_world")
 
 
 @dataclasses.dataclass
@@ -157,46 +160,40 @@ class MatrixEnv(LunarPronkEnv):
         self.sim.reset_worlds(mask, qpos, qvel)
         self._update_state()
 
-    # ------------------------------------------------------------------ step
-    def step(self, actions: torch.Tensor):
-        cfg = self.cfg
-        a = actions.clamp(-cfg.clip_actions, cfg.clip_actions)
-        self.last_actions = self.actions
-        self.actions = a
-        # the twin's commands from the avatar's current state
+    # ------------------------------------------------------------------ step hooks
+    # LunarPronkEnv.step runs the step; the testbed differs in what acts on the worlds (the
+    # twin drives platform and belt, no synthetic disturbances), in the avatar's motion, in
+    # one more way to fail (off the deck), in paying no reward and in keeping trial records.
+    def _before_physics(self) -> None:
+        """The twin's commands from the avatar's current state: platform tilt and belt speed."""
         phi, theta = self.twin.tilt_target()
         self.rig.slew_tilt(phi, theta, self.dt)
         self.rig.belt_speed = self.twin.belt_command(self.deck_xy[:, 0])
         self.rig.apply_belt()
-        self.sim.step(self.default_q + cfg.action_scale * a)
-        self.episode_length_buf = self.episode_length_buf + 1
-        self.alive_steps = self.alive_steps + 1  # what _episode_end's episode/survival seconds count
-        self._update_state()
+
+    def _after_physics(self) -> None:
+        super()._after_physics()  # step counters (what _episode_end's seconds count) and state
         # the avatar moves by the robot's motion over the belt
         v_rel = self.rig.to_platform(self.base_lin_vel_w - self.rig.belt_surface_velocity())
         self.twin.advance(v_rel, self.rig.tilt, self.dt)
 
-        nonfinite, overflow = self.sim.bad_worlds(cfg.termination.max_speed_mps)
-        bad = nonfinite | overflow
-        self._update_jumps()
-        contact = self.sim.in_contact(self._bad_lut).any(-1)
-        tilt = self.projected_gravity[:, 2] > -math.cos(cfg.termination.tilt_limit_rad)
+    def _termination_causes(self, bad: torch.Tensor) -> dict[str, torch.Tensor]:
         hx, hy = self.deck_half
         off = (self.deck_xy[:, 0].abs() > hx) | (self.deck_xy[:, 1].abs() > hy)
-        terminated = contact | tilt | off | bad
-        time_out = (self.episode_length_buf >= self.max_episode_length) & ~terminated
-        dones = terminated | time_out
-        reason = torch.zeros_like(self.trial_reason)
-        for code, cond in ((4, off), (3, tilt), (2, contact), (5, bad)):  # later wins: the most basic cause
-            reason = torch.where(cond, torch.full_like(reason, code), reason)
-        reason = torch.where(time_out, torch.ones_like(reason), reason)
-        self._trial_bookkeeping(dones, reason)
+        return {**super()._termination_causes(bad), "off_deck": off}
 
-        self.extras = {"time_outs": time_out}
-        self._episode_end(dones, time_out)
-        self._reset(dones)
-        self._compute_obs(reset_mask=dones)
-        return self._obs, torch.zeros(self.num_envs, device=self.device), dones, self.extras
+    def _reward(self, phase, jump_ended: torch.Tensor, terminated: torch.Tensor) -> torch.Tensor:
+        """The testbed pays no reward."""
+        return torch.zeros(self.num_envs, device=self.device)
+
+    def _after_step(self, phase, dones: torch.Tensor, time_out: torch.Tensor, causes: dict[str, torch.Tensor]) -> None:
+        super()._after_step(phase, dones, time_out, causes)  # phase edges (synthetic disturbances are off)
+        reason = torch.zeros_like(self.trial_reason)
+        for cause in _REASON_PRIORITY:  # later wins: the most basic cause
+            code = REASONS.index(_REASON_OF_CAUSE[cause])
+            reason = torch.where(causes[cause], torch.full_like(reason, code), reason)
+        reason = torch.where(time_out, torch.full_like(reason, REASONS.index("time_out")), reason)
+        self._trial_bookkeeping(dones, reason)
 
     def _trial_bookkeeping(self, dones: torch.Tensor, reason: torch.Tensor) -> None:
         running = ~self.trial_over
