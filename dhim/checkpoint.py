@@ -101,23 +101,32 @@ def config_for_resume(cfg: DictConfig, ckpt_path: str, overrides: list[str] | No
 
 
 # ==================================================================== migration: reward scales
-# (issue 17) The reward's old layout -> today's: g_moon_mps2 goes (the task's gravity,
-# task.sim.gravity_mps2, is the one source). Explicit h_stance_m / h_thr_m stay: valid overrides.
+# (issue 17) The reward's old layout -> today's: the outer weights w_v, w_r, w_peak, w_apex,
+# takeoff_scale, flight_scale, land_scale and termination become ``reward.scales`` keyed by term
+# name; g_moon_mps2 goes (the task's gravity, task.sim.gravity_mps2, is the one source). The
+# paper's coefficients (k_v, c_*, delta_h_m, apex_sigma_m, k_z, w_f, w_h, alpha), ``gated`` and
+# explicit h_stance_m / h_thr_m (valid overrides today) are kept as they are.
+
+#: old outer-weight key -> term name, with the old RewardCfg default (used where a config lacks the key)
+_OLD_REWARD_WEIGHTS = {"w_v": ("velocity", 1.0), "w_r": ("regularization", 1.0), "w_peak": ("peak", 10.0),
+                       "w_apex": ("apex", 2.0), "takeoff_scale": ("takeoff", 1.0), "flight_scale": ("flight", 1.0),
+                       "land_scale": ("land", 1.0), "termination": ("termination", 0.0)}
 
 
 def migrate_reward_scales(cfg: dict) -> dict:
-    """A run config with the old reward keys in today's layout; idempotent. An old
-    ``reward.g_moon_mps2`` must equal ``task.sim.gravity_mps2`` (it always did), else the
-    config cannot be represented today."""
+    """A run config with the old reward keys in today's layout; idempotent (a config with
+    ``reward.scales`` is returned unchanged). An old ``reward.g_moon_mps2`` must equal
+    ``task.sim.gravity_mps2`` (it always did), else the config cannot be represented today."""
     reward = cfg.get("reward") if isinstance(cfg, dict) else None
-    if not isinstance(reward, dict) or "g_moon_mps2" not in reward:
+    if not isinstance(reward, dict) or "scales" in reward:
         return cfg
     reward = dict(reward)
-    g_moon = reward.pop("g_moon_mps2")
+    g_moon = reward.pop("g_moon_mps2", None)
     g_task = ((cfg.get("task") or {}).get("sim") or {}).get("gravity_mps2", 1.62)
-    if float(g_moon) != float(g_task):
+    if g_moon is not None and float(g_moon) != float(g_task):
         raise ConfigError(f"this checkpoint's reward.g_moon_mps2 ({g_moon}) differs from its task.sim.gravity_mps2 "
                           f"({g_task}); today v_thr uses the task's gravity, so it cannot be loaded as it was trained")
+    reward["scales"] = {name: reward.pop(old, default) for old, (name, default) in _OLD_REWARD_WEIGHTS.items()}
     return {**cfg, "reward": reward}
 
 

@@ -86,10 +86,11 @@ def raw(env: LunarPronkEnv) -> dict[str, torch.Tensor]:
 
 
 # ------------------------------------------------------------------ 1. the reward R_t
-#: weights unlike the defaults and unlike each other, so that a term reading the wrong weight shows
-W = dict(w_v=1.3, k_v=3.0, w_r=0.7, c_torque=2e-4, c_action_rate=0.03, c_joint_vel=1e-3, w_peak=9.0,
-         delta_h_m=0.04, w_apex=2.5, apex_sigma_m=0.12, k_z=3.5, w_f=2.5, w_h=1.7, takeoff_scale=1.2,
-         flight_scale=0.9, land_scale=1.1, termination=-3.0)
+#: weights unlike the defaults and unlike each other, so that a term reading the wrong weight shows:
+#: the coefficients inside the formulas (reward.<key>) and the terms' outer weights (reward.scales.<term>)
+W = dict(k_v=3.0, c_torque=2e-4, c_action_rate=0.03, c_joint_vel=1e-3, delta_h_m=0.04, apex_sigma_m=0.12, k_z=3.5,
+         w_f=2.5, w_h=1.7)
+S = dict(velocity=1.3, regularization=0.7, peak=9.0, apex=2.5, takeoff=1.2, flight=0.9, land=1.1, termination=-3.0)
 H_THR, H_STANCE, G_MOON, ALPHA = 0.36, 0.28, 1.62, 0.5
 
 
@@ -112,13 +113,13 @@ def hand_reward(x: dict, a, a_prev, flying_before, apex_before, gated: bool):
     reg = W["c_torque"] * (x["tau"] ** 2).sum(-1) + W["c_action_rate"] * ((a - a_prev) ** 2).sum(-1) \
         + W["c_joint_vel"] * (x["qd"] ** 2).sum(-1)
     terms = {
-        "velocity": W["w_v"] * torch.exp(-W["k_v"] * (x["v_body"][:, 0] - VX_CMD) ** 2),
-        "regularization": -W["w_r"] * reg,
-        "peak": W["w_peak"] * ((apex - H_CMD).abs() <= W["delta_h_m"]).float() * ended.float(),
-        "apex": W["w_apex"] * w_fl * torch.exp(-(((pred - H_CMD) / W["apex_sigma_m"]) ** 2)),
-        "takeoff": W["takeoff_scale"] * w_to * torch.exp(-W["k_z"] * (vz - v_thr) ** 2),
-        "flight": W["flight_scale"] * w_fl * (-W["w_f"] * (x["roll"] ** 2 + x["pitch"] ** 2)),
-        "land": W["land_scale"] * w_la * (-vz ** 2 - W["w_h"] * x["foot_h"].clamp(min=0).amax(-1)),
+        "velocity": S["velocity"] * torch.exp(-W["k_v"] * (x["v_body"][:, 0] - VX_CMD) ** 2),
+        "regularization": -S["regularization"] * reg,
+        "peak": S["peak"] * ((apex - H_CMD).abs() <= W["delta_h_m"]).float() * ended.float(),
+        "apex": S["apex"] * w_fl * torch.exp(-(((pred - H_CMD) / W["apex_sigma_m"]) ** 2)),
+        "takeoff": S["takeoff"] * w_to * torch.exp(-W["k_z"] * (vz - v_thr) ** 2),
+        "flight": S["flight"] * w_fl * (-W["w_f"] * (x["roll"] ** 2 + x["pitch"] ** 2)),
+        "land": S["land"] * w_la * (-vz ** 2 - W["w_h"] * x["foot_h"].clamp(min=0).amax(-1)),
     }
     return terms, flying, apex, (w_to, w_fl, w_la)
 
@@ -126,6 +127,7 @@ def hand_reward(x: dict, a, a_prev, flying_before, apex_before, gated: bool):
 @pytest.mark.parametrize("reward", ["phase", "no_phase"])
 def test_step_reward_equals_the_hand_computed_R_t_through_takeoff_flight_and_landing(reward):
     env = make_env(f"reward={reward}", "sim2real=none", *FIXED, *[f"reward.{k}={v}" for k, v in W.items()],
+                   *[f"reward.scales.{k}={v}" for k, v in S.items()],
                    "task.domain_rand.friction_enabled=false", num_envs=3)
     gated = reward == "phase"
     for _ in range(30):  # settle on the ground
@@ -165,7 +167,7 @@ def test_step_reward_equals_the_hand_computed_R_t_through_takeoff_flight_and_lan
         paid_peak += terms["peak"]
         a_prev = a
     # world 1 landed from an apex within delta_h: R_peak paid once; world 0 flew too high
-    assert paid_peak.tolist() == [0.0, W["w_peak"], 0.0]
+    assert paid_peak.tolist() == [0.0, S["peak"], 0.0]
     assert (covered.sum(0) > 0).all()  # takeoff, flight and landing gates were each active at some step
 
 

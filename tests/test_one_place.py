@@ -40,6 +40,139 @@ def test_lunar_gravity_has_one_source_the_task_sim_config():
     assert MatrixScene(load_matrix_cfg()).target_gravity_mps2 == pytest.approx(1.62)
 
 
+
+# ------------------------------------------------------------------ reward terms by name
+def test_an_unknown_reward_scale_is_a_config_error_naming_the_key():
+    import dataclasses
+
+    from dhim.envs.lunar_pronk import LunarPronkEnv
+    from dhim.utils.config import ConfigError
+
+    with pytest.raises(ConfigError, match=r"reward\.scales\.velocty"):
+        build_env_cfg(compose(["device=cpu", "terrain=plane", "+reward.scales.velocty=1.0"]), num_envs=1)
+    ecfg = build_env_cfg(compose(["device=cpu", "terrain=plane"]), num_envs=1)
+    bad = dataclasses.replace(ecfg, reward=dataclasses.replace(ecfg.reward, scales={**ecfg.reward.scales, "bogus": 1.0}))
+    with pytest.raises(ConfigError, match=r"reward\.scales\.bogus"):  # also when built in code
+        LunarPronkEnv(bad, device="cpu")
+    with pytest.raises(ConfigError, match="lists no reward term"):
+        LunarPronkEnv(dataclasses.replace(ecfg, reward=dataclasses.replace(ecfg.reward, scales={})), device="cpu")
+
+
+@pytest.fixture
+def dummy_term():
+    """A reward term registered for one test: 0.1 + h_cmd per step (known exactly)."""
+    from dhim.envs import rewards as R
+
+    @R.term("dummy")
+    def _dummy(c: R.RewardContext):
+        return 0.1 + c.env.h_cmd
+
+    yield "dummy"
+    del R.TERMS["dummy"]
+
+
+def test_a_term_is_one_registered_function_plus_one_scale(dummy_term):
+    import torch
+
+    from dhim.envs.lunar_pronk import LunarPronkEnv
+
+    h = 0.6
+    over = ["device=cpu", "terrain=plane", "sim2real=none", f"task.commands.h_cmd_range_m=[{h},{h}]",
+            "task.episode_length_s=0.1"]  # 5 steps: one episode ends by time-out
+    base = LunarPronkEnv(build_env_cfg(compose(over), num_envs=2), device="cpu", episode_extras="accumulate")
+    env = LunarPronkEnv(build_env_cfg(compose([*over, f"+reward.scales.{dummy_term}=0.5"]), num_envs=2),
+                        device="cpu", episode_extras="accumulate")
+    assert env.reward_names == (*base.reward_names, "dummy") and "dummy" not in base.reward_names
+    zero = torch.zeros(2, 12)
+    for _ in range(5):
+        _, rew_base, _, _ = base.step(zero)
+        _, rew, dones, _ = env.step(zero)
+        torch.testing.assert_close(env.reward_terms["dummy"], torch.full((2,), 0.5 * (0.1 + h)))
+        torch.testing.assert_close(rew, rew_base + 0.5 * (0.1 + h))  # in the sum, weighted; the rest unchanged
+    assert dones.all()
+    stats, stats_base = env.pop_episode_stats(), base.pop_episode_stats()
+    assert stats["rew_dummy"] == pytest.approx(0.5 * (0.1 + h) / env.dt, rel=1e-5)  # logged, per second
+    assert "rew_dummy" not in stats_base
+    assert {k for k in stats if k.startswith("rew_")} == {f"rew_{k}" for k in env.reward_names}
+
+
+def test_a_term_left_out_of_scales_is_off():
+    import dataclasses
+
+    import torch
+
+    from dhim.envs.lunar_pronk import LunarPronkEnv
+
+    ecfg = build_env_cfg(compose(["device=cpu", "terrain=plane", "sim2real=none"]), num_envs=2)
+    scales = {k: v for k, v in ecfg.reward.scales.items() if k != "termination"}
+    env = LunarPronkEnv(dataclasses.replace(ecfg, reward=dataclasses.replace(ecfg.reward, scales=scales)), device="cpu")
+    assert "termination" not in env.reward_names and "termination" not in env.episode_sums
+    env.step(torch.zeros(2, 12))
+    assert set(env.reward_terms) == set(scales)
+
+
+# ------------------------------------------------------------------ checkpoint config migration
+#: the reward group as checkpoints before issue 17 saved it (configs/reward/phase.yaml then)
+OLD_REWARD = {"gated": True, "g_moon_mps2": 1.62, "h_stance_m": 0.28, "h_thr_m": 0.36, "alpha": 0.5, "w_v": 1.0,
+              "k_v": 4.0, "w_r": 1.0, "c_torque": 1.0e-4, "c_action_rate": 0.01, "c_joint_vel": 0.0, "w_peak": 10.0,
+              "delta_h_m": 0.04, "w_apex": 2.0, "apex_sigma_m": 0.1, "k_z": 4.0, "w_f": 4.0, "w_h": 1.0,
+              "takeoff_scale": 1.0, "flight_scale": 1.0, "land_scale": 1.0, "termination": 0.0}
+
+
+def _new_layout() -> dict:
+    from omegaconf import OmegaConf
+
+    return OmegaConf.to_container(compose(["device=cpu"]), resolve=True)
+
+
+def test_the_reward_migration_turns_the_old_layout_into_the_new_and_is_idempotent():
+    import copy
+
+    from dhim.checkpoint import CONFIG_MIGRATIONS, migrate_config, migrate_reward_scales
+    from dhim.utils.config import ConfigError
+
+    assert migrate_reward_scales in CONFIG_MIGRATIONS
+    new = _new_layout()
+    old = copy.deepcopy(new)
+    old["reward"] = dict(OLD_REWARD)
+    migrated = migrate_reward_scales(copy.deepcopy(old))
+    # today's layout; the old explicit heights stay as (valid) overrides, equal to the derived ones
+    assert migrated == {**new, "reward": {**new["reward"], "h_stance_m": 0.28, "h_thr_m": 0.36}}
+    assert migrate_reward_scales(copy.deepcopy(migrated)) == migrated  # idempotent
+    assert migrate_config(copy.deepcopy(new)) == new  # today's layout passes through unchanged
+    # the old keys' weights land under their term names
+    odd = copy.deepcopy(old)
+    odd["reward"].update(w_v=1.3, w_r=0.7, w_peak=9.0, w_apex=2.5, takeoff_scale=1.2, flight_scale=0.9,
+                         land_scale=1.1, termination=-3.0)
+    assert migrate_reward_scales(odd)["reward"]["scales"] == {
+        "velocity": 1.3, "regularization": 0.7, "peak": 9.0, "apex": 2.5, "takeoff": 1.2, "flight": 0.9, "land": 1.1,
+        "termination": -3.0}
+    # a key that the old RewardCfg defaulted gets that default
+    del odd["reward"]["w_apex"]
+    assert migrate_reward_scales(odd)["reward"]["scales"]["apex"] == 2.0
+    # a g_moon that is not the task's gravity cannot be represented today
+    old["reward"]["g_moon_mps2"] = 1.0
+    with pytest.raises(ConfigError, match="g_moon_mps2"):
+        migrate_reward_scales(old)
+
+
+def test_the_committed_old_layout_checkpoint_loads_into_the_same_env_config():
+    import torch
+    from omegaconf import OmegaConf
+
+    from dhim.checkpoint import load_checkpoint
+
+    raw = torch.load("checkpoints/lunar_pronk_dual.pt", map_location="cpu", weights_only=False)["config"]
+    assert "w_v" in raw["reward"] and "scales" not in raw["reward"]  # written in the old layout
+    ck = load_checkpoint("checkpoints/lunar_pronk_dual.pt")
+    ecfg = build_env_cfg(OmegaConf.create(ck["config"]), num_envs=1)
+    today = build_env_cfg(compose(["device=cpu"]), num_envs=1)
+    assert ecfg.reward.scales == today.reward.scales
+    assert ecfg.task_heights() == today.task_heights() == (0.28, 0.36)
+    assert {k: v for k, v in vars(ecfg.reward).items() if not k.startswith("h_")} == \
+        {k: v for k, v in vars(today.reward).items() if not k.startswith("h_")}
+
+
 # ------------------------------------------------------------------ MATRIX through the base step
 def test_matrix_env_runs_the_base_step_and_counts_bad_worlds_like_it():
     import numpy as np

@@ -1,4 +1,6 @@
-"""Configuration of the lunar_pronk task (SPEC §4). Every number of the task is here."""
+"""Configuration of the lunar_pronk task (SPEC §4). Every number of the task is here, but for
+the reward's outer weights (``RewardCfg.scales``: configs/reward/phase.yaml) and what the robot's
+MJCF defines (the stance and threshold heights: ``derived_heights``)."""
 
 from __future__ import annotations
 
@@ -90,8 +92,31 @@ def derived_heights(robot_xml: str) -> tuple[float, float]:
 
 @dataclass
 class RewardCfg:
-    """The phase-gated reward (SPEC §4). ``gated: false`` is the paper's "w/o Phase Reward"
-    ablation: the same terms, every stage term active at every step (weights 1)."""
+    """The Phase-Adaptive Gated Reward (paper Sec. II-C, SPEC §4; configs/reward/phase.yaml):
+
+        R = sum over the names in ``scales`` of  scales[name] * term_name,
+
+    each term computed, unweighted, by the function registered under its name in
+    ``dhim.envs.rewards.TERMS`` (the gates inside it), and logged as ``Episode/rew_<name>``.
+    Two kinds of number, by where they sit in the paper's formulas:
+
+    - ``scales``: the outer weight of each term of R, keyed by term name. velocity and
+      regularization are R_global's w_v and w_r; peak weighs the R_peak indicator and apex our
+      dense apex term; takeoff, flight and land are outer weights of the stage terms beside
+      their gates (1: the paper's R_t); termination is paid on a failure (0: the paper has
+      none). A name that is no registered term is a ConfigError naming the key. A registered
+      term that ``scales`` does not list is off: not computed, not summed, not logged — so a
+      new term never changes the reward of a config (or checkpoint) written before it.
+    - named fields: the coefficients inside the paper's formulas and the gating structure:
+      ``gated`` (false: the "w/o Phase Reward" ablation, every stage gate 1), alpha (v_thr),
+      k_v, c_torque / c_action_rate / c_joint_vel (R_reg), delta_h_m (R_peak), apex_sigma_m
+      (ours), k_z (R_takeoff), w_f in R_flight = -w_f (roll^2 + pitch^2) and w_h in
+      R_land = -v_z^2 - w_h max_i h_foot,i. w_f and w_h keep the paper's names: they are
+      coefficients of its R_flight and R_land (w_h weighs foot height against v_z^2), not
+      outer weights; scales.flight multiplies w_f's term as a whole.
+
+    Physics is not here: g in v_thr is the task's (task.sim.gravity_mps2); h_stance_m and
+    h_thr_m are derived from the MJCF (``derived_heights``) unless set here (an override)."""
 
     gated: bool = True
     #: CoM height standing at the nominal pose; null = derived from the MJCF (derived_heights)
@@ -99,27 +124,37 @@ class RewardCfg:
     #: near-ground flag G = 1[h <= h_thr], and what counts as a jump; null = derived from the MJCF
     h_thr_m: float | None = None
     alpha: float = 0.5
-    w_v: float = 1.0
     k_v: float = 4.0
-    w_r: float = 1.0
     c_torque: float = 1.0e-4
     c_action_rate: float = 0.01
     c_joint_vel: float = 0.0
-    w_peak: float = 10.0  #: weight of the one-time R_peak indicator (the paper gives none; see configs/reward)
     delta_h_m: float = 0.04
-    #: dense shaping beside R_peak (ours; the paper leaves room): w_apex exp(-((apex - h_cmd)/sigma)^2)
-    #: at every flight step (gated by w_flight), apex = the flight's predicted apex height
-    w_apex: float = 2.0
-    apex_sigma_m: float = 0.1
+    apex_sigma_m: float = 0.1  #: ours: the apex term exp(-((apex - h_cmd) / sigma)^2)
     k_z: float = 4.0
     w_f: float = 4.0
     w_h: float = 1.0
-    takeoff_scale: float = 1.0
-    flight_scale: float = 1.0
-    land_scale: float = 1.0
-    termination: float = 0.0  #: added on a failure (not on a time-out); the paper has none
+    #: outer weight per term name (dhim.envs.rewards.TERMS); the weights live in configs/reward/phase.yaml
+    scales: dict[str, float] = field(default_factory=dict)
+
+    def term_names(self) -> tuple[str, ...]:
+        """The terms R sums (those ``scales`` lists), in the registry's order."""
+        from dhim.envs.rewards import TERMS
+
+        self._check_scales("reward")
+        return tuple(name for name in TERMS if name in self.scales)
+
+    def _check_scales(self, path: str) -> None:
+        from dhim.envs.rewards import TERMS
+
+        for name, w in self.scales.items():
+            if name not in TERMS:
+                raise ConfigError(f"unknown reward term {path + '.scales.' + str(name)!r} "
+                                  f"(terms: {', '.join(TERMS)}; a new one is registered in dhim/envs/rewards.py)")
+            if not math.isfinite(w):
+                raise ConfigError(f"{path}.scales.{name} must be a finite number, got {w}")
 
     def validate(self, path: str) -> None:
+        self._check_scales(path)
         if any(h is not None and h <= 0 for h in (self.h_thr_m, self.h_stance_m)):
             raise ConfigError(f"{path}: h_thr_m and h_stance_m must be > 0 (or null: derived from the MJCF)")
         if self.delta_h_m < 0 or self.k_v < 0 or self.k_z < 0:

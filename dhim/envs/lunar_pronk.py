@@ -26,9 +26,8 @@ from dhim.envs.math_utils import heading, quat_rotate, quat_rotate_inverse, yaw_
 from dhim.sim.model import HeightField
 from dhim.sim.simulator import POOL_OVERFLOWS, ROW_OVERFLOWS, Simulator
 from dhim.terrain import TerrainCurriculum, generate_terrain
+from dhim.utils.config import ConfigError
 
-#: reward terms whose per-episode sums are logged (rate per second of episode)
-REWARD_TERMS = ("velocity", "regularization", "peak", "apex", "takeoff", "flight", "land", "termination")
 #: layout of o_t (45)
 OBS_SLICES = {"command": (0, 3), "ang_vel": (3, 6), "gravity": (6, 9), "joint_pos": (9, 21),
               "joint_vel": (21, 33), "last_action": (33, 45)}
@@ -72,6 +71,11 @@ class LunarPronkEnv(VecEnv):
         #: stance keyframe and kinematics, unless reward.h_stance_m / h_thr_m override them)
         self.g_nominal_mps2 = self._nominal_gravity_mps2()
         self.h_stance_m, self.h_thr_m = cfg.task_heights()
+        #: the reward's terms (dhim.envs.rewards.TERMS) that reward.scales lists: summed, logged
+        self.reward_names = cfg.reward.term_names()
+        if not self.reward_names:
+            raise ConfigError("reward.scales lists no reward term: the reward would be 0 (configs/reward/phase.yaml)")
+        self._weighted_terms = [(k, R.TERMS[k], float(cfg.reward.scales[k])) for k in self.reward_names]
         s = self.sim
         self.foot_geoms = torch.tensor(s.foot_geoms, device=dev)
         bad_geoms = [g for c in cfg.termination.contact_classes for g in s.geoms_by_class[c] if g in s.colliding_geoms]
@@ -121,7 +125,7 @@ class LunarPronkEnv(VecEnv):
         self.landing_successes = z(n)
         self.touchdown_roll = z(n)
         self.touchdown_pitch = z(n)
-        self.episode_sums = {k: z(n) for k in REWARD_TERMS}
+        self.episode_sums = {k: z(n) for k in self.reward_names}
         # history ring: newest frame at self._ptr
         self._ring_len = (cfg.obs.long_len - 1) * cfg.obs.long_stride + 1
         self._ring_len = max(self._ring_len, cfg.obs.short_len)
@@ -335,31 +339,19 @@ class LunarPronkEnv(VecEnv):
         return R.Phase(v_thr, g, up, down)
 
     def _reward(self, phase: R.Phase, jump_ended: torch.Tensor, terminated: torch.Tensor) -> torch.Tensor:
-        """Hook: this step's reward (N,); the terms by name in ``reward_terms``."""
-        rc = self.cfg.reward
-        v_thr, g, up, down = phase
-        if rc.gated:
-            w_takeoff, w_flight, w_land = R.phase_weights(g, up, down)
+        """Hook: this step's reward (N,): sum of reward.scales[name] * term, over the terms by
+        name (dhim.envs.rewards.TERMS); each weighted term is also in ``reward_terms``."""
+        if self.cfg.reward.gated:
+            w_takeoff, w_flight, w_land = phase.weights
         else:
-            w_takeoff = w_flight = w_land = torch.ones_like(g)
-        terms = {
-            "velocity": rc.w_v * R.velocity_tracking(self.base_lin_vel_b[:, 0], self.vx_cmd, rc.k_v),
-            "regularization": -rc.w_r * R.regularization(
-                self.sim.actuator_force, self.actions, self.last_actions, self.joint_vel,
-                rc.c_torque, rc.c_action_rate, rc.c_joint_vel),
-            "peak": rc.w_peak * R.peak_bonus(self.apex_h, self.h_cmd, rc.delta_h_m, jump_ended),
-            "apex": rc.w_apex * w_flight * R.apex_tracking(
-                R.predicted_apex(self.com_height, self.v_z, self.in_flight, self.apex_h, self.gravity_mps2),
-                self.h_cmd, rc.apex_sigma_m),
-            "takeoff": rc.takeoff_scale * w_takeoff * R.takeoff_reward(self.v_z, v_thr, rc.k_z),
-            "flight": rc.flight_scale * w_flight * R.flight_reward(self.roll, self.pitch, rc.w_f),
-            "land": rc.land_scale * w_land * R.landing_reward(self.v_z, self.foot_heights.clamp(min=0.0), rc.w_h),
-            "termination": rc.termination * terminated.float(),
-        }
+            w_takeoff = w_flight = w_land = torch.ones_like(phase.g)
+        ctx = R.RewardContext(self, self.cfg.reward, phase, w_takeoff, w_flight, w_land, jump_ended, terminated)
         total = torch.zeros(self.num_envs, device=self.device)
-        for k, v in terms.items():
-            v = torch.nan_to_num(v, 0.0, 0.0, 0.0)
-            self.episode_sums[k] = self.episode_sums[k] + v
+        terms = {}
+        for name, fn, scale in self._weighted_terms:
+            v = torch.nan_to_num(fn(ctx) * scale, 0.0, 0.0, 0.0)
+            self.episode_sums[name] = self.episode_sums[name] + v
+            terms[name] = v
             total = total + v
         self.reward_terms = terms
         return total

@@ -1,13 +1,20 @@
-"""The Phase-Adaptive Gated Reward (paper Sec. II-C), as small pure tensor functions.
+"""The Phase-Adaptive Gated Reward (paper Sec. II-C): small pure tensor functions, and the
+reward's terms by name.
 
 Every function takes tensors of shape (N,) (or (N, k)) and returns (N,). Symbols follow the
 paper: h = CoM height above the terrain [m], v_z = vertical CoM velocity [m/s] (world frame),
 h_thr = near-ground threshold, v_thr = alpha * sqrt(2 g_moon (h_cmd - h_stance)).
+
+``TERMS`` (end of this file) names the terms of R: each is a function of the step's
+``RewardContext`` returning the term unweighted; the env multiplies it by its outer weight
+``reward.scales[name]`` and sums. Adding a term: one ``@term("name")`` function here and one
+``name: weight`` line under ``scales`` in configs/reward/phase.yaml (+ its test).
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import torch
 
@@ -114,3 +121,87 @@ def jump_tracker_step(in_flight: torch.Tensor, apex_h: torch.Tensor, h: torch.Te
     apex = torch.where(start, h, torch.where(flying, torch.maximum(apex_h, h), apex_h))
     jump_ended = ~flying & in_flight
     return flying, apex, jump_ended
+
+
+# ====================================================================== the terms by name
+class RewardContext(NamedTuple):
+    """What a reward term reads at one step."""
+
+    env: Any  #: the LunarPronkEnv after this step's physics and jump bookkeeping (its state tensors)
+    cfg: Any  #: the RewardCfg: the paper's coefficients (k_v, c_*, delta_h_m, apex_sigma_m, k_z, w_f, w_h)
+    phase: Phase  #: this step's v_thr, G, I_up, I_down
+    w_takeoff: torch.Tensor  #: the stage gates G I_up, 1 - G, G I_down (all 1 when reward.gated is false)
+    w_flight: torch.Tensor
+    w_land: torch.Tensor
+    jump_ended: torch.Tensor  #: (N,) bool: a jump ended at this step (R_peak is paid)
+    terminated: torch.Tensor  #: (N,) bool: a failure ends the episode at this step (not a time-out)
+
+
+#: name -> fn(RewardContext) -> (N,): the reward's terms, each as it enters R (a penalty is
+#: negative) before its outer weight ``reward.scales[name]``. The env computes, weights, sums
+#: and logs (``Episode/rew_<name>``) the terms that ``reward.scales`` lists, in this order.
+TERMS: dict[str, Callable[[RewardContext], torch.Tensor]] = {}
+
+
+def term(name: str):
+    """Decorator: register ``fn(ctx: RewardContext) -> (N,) tensor`` as the reward term ``name``."""
+
+    def register(fn):
+        if name in TERMS:
+            raise ValueError(f"reward term {name!r} is registered twice")
+        TERMS[name] = fn
+        return fn
+
+    return register
+
+
+@term("velocity")
+def _velocity(c: RewardContext) -> torch.Tensor:
+    """R_global's exp(-k_v (v_x - v_x^cmd)^2); its outer weight is the paper's w_v."""
+    return velocity_tracking(c.env.base_lin_vel_b[:, 0], c.env.vx_cmd, c.cfg.k_v)
+
+
+@term("regularization")
+def _regularization(c: RewardContext) -> torch.Tensor:
+    """R_global's -R_reg; its outer weight is the paper's w_r."""
+    e, rc = c.env, c.cfg
+    return -regularization(e.sim.actuator_force, e.actions, e.last_actions, e.joint_vel,
+                           rc.c_torque, rc.c_action_rate, rc.c_joint_vel)
+
+
+@term("peak")
+def _peak(c: RewardContext) -> torch.Tensor:
+    """R_peak, once per jump."""
+    return peak_bonus(c.env.apex_h, c.env.h_cmd, c.cfg.delta_h_m, c.jump_ended)
+
+
+@term("apex")
+def _apex(c: RewardContext) -> torch.Tensor:
+    """Ours: w_flight exp(-((apex - h_cmd) / sigma)^2), the dense companion of R_peak."""
+    e = c.env
+    apex = predicted_apex(e.com_height, e.v_z, e.in_flight, e.apex_h, e.gravity_mps2)
+    return c.w_flight * apex_tracking(apex, e.h_cmd, c.cfg.apex_sigma_m)
+
+
+@term("takeoff")
+def _takeoff(c: RewardContext) -> torch.Tensor:
+    """w_takeoff R_takeoff."""
+    return c.w_takeoff * takeoff_reward(c.env.v_z, c.phase.v_thr, c.cfg.k_z)
+
+
+@term("flight")
+def _flight(c: RewardContext) -> torch.Tensor:
+    """w_flight R_flight (with the paper's coefficient w_f inside)."""
+    return c.w_flight * flight_reward(c.env.roll, c.env.pitch, c.cfg.w_f)
+
+
+@term("land")
+def _land(c: RewardContext) -> torch.Tensor:
+    """w_land R_land (with the paper's coefficient w_h inside)."""
+    return c.w_land * landing_reward(c.env.v_z, c.env.foot_heights.clamp(min=0.0), c.cfg.w_h)
+
+
+@term("termination")
+def _termination(c: RewardContext) -> torch.Tensor:
+    """1 on a failure (not on a time-out); the paper has none (weight 0)."""
+    return c.terminated.float()

@@ -121,7 +121,7 @@ def run_behaviours(env_cfg, worlds_per_behaviour: int = 2, vx_cmd: float = 0.0, 
     "survived_s", "landing_success"}}, means over that behaviour's worlds. A world that falls
     keeps what it earned until then (its return per second counts the whole episode time).
     """
-    from dhim.envs.lunar_pronk import REWARD_TERMS, LunarPronkEnv
+    from dhim.envs.lunar_pronk import LunarPronkEnv
 
     names = [b for b in behaviours for _ in range(worlds_per_behaviour)]
     cfg = scripted_env_cfg(env_cfg, len(names), vx_cmd, h_cmd, seconds)
@@ -129,7 +129,7 @@ def run_behaviours(env_cfg, worlds_per_behaviour: int = 2, vx_cmd: float = 0.0, 
     ctrl = ScriptedController(env, names, extend_scale=extend_scale)
     n = env.num_envs
     ctrl.reset(torch.ones(n, dtype=torch.bool, device=env.device))
-    sums = {k: torch.zeros(n, device=env.device) for k in REWARD_TERMS}
+    sums = {k: torch.zeros(n, device=env.device) for k in env.reward_names}
     total = torch.zeros(n, device=env.device)
     alive = torch.ones(n, dtype=torch.bool, device=env.device)
     jumps = torch.zeros(n, device=env.device)
@@ -143,7 +143,7 @@ def run_behaviours(env_cfg, worlds_per_behaviour: int = 2, vx_cmd: float = 0.0, 
             _, rew, dones, _ = env.step(ctrl())
             a = alive.float()
             total += rew * a
-            for k in REWARD_TERMS:
+            for k in env.reward_names:
                 sums[k] += env.reward_terms[k] * a
             ended = dones & alive
             last = env.last_episode
