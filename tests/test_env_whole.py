@@ -88,9 +88,10 @@ def raw(env: LunarPronkEnv) -> dict[str, torch.Tensor]:
 # ------------------------------------------------------------------ 1. the reward R_t
 #: weights unlike the defaults and unlike each other, so that a term reading the wrong weight shows:
 #: the coefficients inside the formulas (reward.<key>) and the terms' outer weights (reward.scales.<term>)
-W = dict(k_v=3.0, c_torque=2e-4, c_action_rate=0.03, c_joint_vel=1e-3, delta_h_m=0.04, apex_sigma_m=0.12, k_z=3.5,
-         w_f=2.5, w_h=1.7)
-S = dict(velocity=1.3, regularization=0.7, peak=9.0, apex=2.5, takeoff=1.2, flight=0.9, land=1.1, termination=-3.0)
+W = {"k_v": 3.0, "c_torque": 2e-4, "c_action_rate": 0.03, "c_joint_vel": 1e-3, "delta_h_m": 0.04, "apex_sigma_m": 0.12,
+     "k_z": 3.5, "w_f": 2.5, "w_h": 1.7}
+S = {"velocity": 1.3, "regularization": 0.7, "peak": 9.0, "apex": 2.5, "takeoff": 1.2, "flight": 0.9, "land": 1.1,
+     "termination": -3.0}
 H_THR, H_STANCE, G_MOON, ALPHA = 0.36, 0.28, 1.62, 0.5
 
 

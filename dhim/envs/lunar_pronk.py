@@ -21,7 +21,7 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from dhim.envs import rewards as R
-from dhim.envs.config import EnvCfg
+from dhim.envs.config import EnvCfg, derived_heights
 from dhim.envs.math_utils import heading, quat_rotate, quat_rotate_inverse, yaw_quat
 from dhim.sim.model import HeightField
 from dhim.sim.simulator import POOL_OVERFLOWS, ROW_OVERFLOWS, Simulator
@@ -67,9 +67,12 @@ class LunarPronkEnv(VecEnv):
         # constants
         self.default_q = torch.tensor(cfg.default_joint_pos, device=dev)
         #: the task's physical constants, each from its one source: g of v_thr and of the critic's
-        #: gravity scale (task.sim.gravity_mps2, the Moon's), h_stance and h_thr (the MJCF's
-        #: stance keyframe and kinematics, unless reward.h_stance_m / h_thr_m override them)
+        #: gravity scale (task.sim.gravity_mps2, the Moon's); the standing CoM height of the spawn
+        #: and the critic's height scan (the MJCF's stance keyframe, to the cm: derived_heights)
         self.g_nominal_mps2 = self._nominal_gravity_mps2()
+        self.stance_com_m = derived_heights(cfg.sim.robot_xml)[0]
+        #: the reward's h_stance (v_thr) and the task's h_thr (gate G, jumps, landings): derived
+        #: from the MJCF like stance_com_m unless reward.h_stance_m / reward.h_thr_m override them
         self.h_stance_m, self.h_thr_m = cfg.task_heights()
         #: the reward's terms (dhim.envs.rewards.TERMS) that reward.scales lists: summed, logged
         self.reward_names = cfg.reward.term_names()
@@ -475,7 +478,7 @@ class LunarPronkEnv(VecEnv):
         z = ground + stance_z + sc.height_offset_m + self._noise_drop_m
         # in the air: the CoM at h_cmd above the terrain under it (and still no foot inside it)
         air = self._rand(0.0, 1.0, n) < sc.air_fraction
-        z_air = under_com + stance_z + (self.h_cmd - self.h_stance_m).clamp(min=0.0)
+        z_air = under_com + stance_z + (self.h_cmd - self.stance_com_m).clamp(min=0.0)
         z = torch.where(air, torch.maximum(z, z_air), z)
         qpos = self.sim.stance_qpos_t.expand(n, -1).clone()
         qpos[:, 0:2] = xy
@@ -529,7 +532,7 @@ class LunarPronkEnv(VecEnv):
         yaw_q = yaw_quat(heading(self.base_quat))
         pts = self.com_w.unsqueeze(1) + quat_rotate(yaw_q.unsqueeze(1).expand(-1, self.scan_offsets.shape[0], -1),
                                                     self.scan_offsets.unsqueeze(0).expand(self.num_envs, -1, -1))
-        scan = (self.com_w[:, 2:3] - self.sim.heights.height_at(pts[..., :2]) - self.h_stance_m).clamp(-1.0, 1.0)
+        scan = (self.com_w[:, 2:3] - self.sim.heights.height_at(pts[..., :2]) - self.stance_com_m).clamp(-1.0, 1.0)
         critic = torch.cat([
             clean,
             self.base_lin_vel_b * oc.lin_vel_scale,
