@@ -10,7 +10,9 @@ indexed by the done mask (``episode_extras="indexed"``, rsl-rl's logger syncs an
 
 from __future__ import annotations
 
+import functools
 import math
+import operator
 from dataclasses import replace
 
 import numpy as np
@@ -19,14 +21,13 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from dhim.envs import rewards as R
-from dhim.envs.config import EnvCfg
+from dhim.envs.config import EnvCfg, derived_heights
 from dhim.envs.math_utils import heading, quat_rotate, quat_rotate_inverse, yaw_quat
 from dhim.sim.model import HeightField
 from dhim.sim.simulator import POOL_OVERFLOWS, ROW_OVERFLOWS, Simulator
 from dhim.terrain import TerrainCurriculum, generate_terrain
+from dhim.utils.config import ConfigError
 
-#: reward terms whose per-episode sums are logged (rate per second of episode)
-REWARD_TERMS = ("velocity", "regularization", "peak", "apex", "takeoff", "flight", "land", "termination")
 #: layout of o_t (45)
 OBS_SLICES = {"command": (0, 3), "ang_vel": (3, 6), "gravity": (6, 9), "joint_pos": (9, 21),
               "joint_vel": (21, 33), "last_action": (33, 45)}
@@ -65,6 +66,19 @@ class LunarPronkEnv(VecEnv):
 
         # constants
         self.default_q = torch.tensor(cfg.default_joint_pos, device=dev)
+        #: the task's physical constants, each from its one source: g of v_thr and of the critic's
+        #: gravity scale (task.sim.gravity_mps2, the Moon's); the standing CoM height of the spawn
+        #: and the critic's height scan (the MJCF's stance keyframe, to the cm: derived_heights)
+        self.g_nominal_mps2 = self._nominal_gravity_mps2()
+        self.stance_com_m = derived_heights(cfg.sim.robot_xml)[0]
+        #: the reward's h_stance (v_thr) and the task's h_thr (gate G, jumps, landings): derived
+        #: from the MJCF like stance_com_m unless reward.h_stance_m / reward.h_thr_m override them
+        self.h_stance_m, self.h_thr_m = cfg.task_heights()
+        #: the reward's terms (dhim.envs.rewards.TERMS) that reward.scales lists: summed, logged
+        self.reward_names = cfg.reward.term_names()
+        if not self.reward_names:
+            raise ConfigError("reward.scales lists no reward term: the reward would be 0 (configs/reward/phase.yaml)")
+        self._weighted_terms = [(k, R.TERMS[k], float(cfg.reward.scales[k])) for k in self.reward_names]
         s = self.sim
         self.foot_geoms = torch.tensor(s.foot_geoms, device=dev)
         bad_geoms = [g for c in cfg.termination.contact_classes for g in s.geoms_by_class[c] if g in s.colliding_geoms]
@@ -114,7 +128,7 @@ class LunarPronkEnv(VecEnv):
         self.landing_successes = z(n)
         self.touchdown_roll = z(n)
         self.touchdown_pitch = z(n)
-        self.episode_sums = {k: z(n) for k in REWARD_TERMS}
+        self.episode_sums = {k: z(n) for k in self.reward_names}
         # history ring: newest frame at self._ptr
         self._ring_len = (cfg.obs.long_len - 1) * cfg.obs.long_stride + 1
         self._ring_len = max(self._ring_len, cfg.obs.short_len)
@@ -140,6 +154,10 @@ class LunarPronkEnv(VecEnv):
         self.reset()
 
     # ------------------------------------------------------------------ helpers
+    def _nominal_gravity_mps2(self) -> float:
+        """The task's nominal gravity: the worlds' gravity without DR (task.sim.gravity_mps2)."""
+        return float(self.cfg.sim.gravity_mps2)
+
     def _rand(self, lo: float, hi: float, *shape: int) -> torch.Tensor:
         return lo + (hi - lo) * torch.rand(*shape, device=self.device, generator=self.gen)
 
@@ -219,37 +237,73 @@ class LunarPronkEnv(VecEnv):
         return self._obs
 
     def step(self, actions: torch.Tensor):
-        cfg = self.cfg
-        a = actions.clamp(-cfg.clip_actions, cfg.clip_actions)
-        self.last_actions = self.actions
-        self.actions = a
-        self._apply_disturbance()
-        self.sim.step(self.default_q + cfg.action_scale * a)
-        self.episode_length_buf = self.episode_length_buf + 1
-        self.alive_steps = self.alive_steps + 1
-        self._update_state()
-
-        nonfinite, overflow = self.sim.bad_worlds(cfg.termination.max_speed_mps)
-        bad = nonfinite | overflow
-        flags = self.sim.overflow
-        c = self.bad_world_counts
-        self.bad_world_counts = {"nonfinite": c["nonfinite"] + nonfinite.sum(), "overflow": c["overflow"] + overflow.sum(),
-                                 "overflow_rows": c["overflow_rows"] + ((flags & ROW_OVERFLOWS) != 0).sum(),
-                                 "overflow_pool": c["overflow_pool"] + ((flags & POOL_OVERFLOWS) != 0).sum()}
-
-        jump_ended, touchdown, landing_ok = self._update_jumps()
-        terminated = self._terminated() | bad
+        """One policy step. The hooks a scene on top of this task overrides (dhim.matrix's
+        MatrixEnv): _before_physics, _after_physics, _termination_causes, _reward, _after_step."""
+        self.sim.step(self._apply_actions(actions))
+        self._after_physics()
+        bad = self._count_bad_worlds()
+        jump_ended, _, _ = self._update_jumps()
+        phase = self.phase()  # once per step, handed to the reward and the disturbance trigger
+        causes = self._termination_causes(bad)
+        terminated = functools.reduce(operator.or_, causes.values())
         time_out = (self.episode_length_buf >= self.max_episode_length) & ~terminated
         dones = terminated | time_out
-        rew = self._reward(jump_ended, terminated)
+        rew = self._reward(phase, jump_ended, terminated)
         rew = torch.where(bad, torch.zeros_like(rew), torch.nan_to_num(rew, 0.0, 0.0, 0.0))
-        self._trigger_disturbance()
+        self._after_step(phase, dones, time_out, causes)
 
         self.extras = {"time_outs": time_out}
         self._episode_end(dones, time_out)
         self._reset(dones)
         self._compute_obs(reset_mask=dones)
         return self._obs, rew, dones, self.extras
+
+    # ------------------------------------------------------------------ step phases and hooks
+    def _apply_actions(self, actions: torch.Tensor) -> torch.Tensor:
+        """Clip and keep the action, apply what else acts during this step; the joint targets."""
+        cfg = self.cfg
+        a = actions.clamp(-cfg.clip_actions, cfg.clip_actions)
+        self.last_actions = self.actions
+        self.actions = a
+        self._before_physics()
+        return self.default_q + cfg.action_scale * a
+
+    def _before_physics(self) -> None:
+        """Hook: what acts on the worlds during the physics step besides the joint targets
+        (here: the phase-triggered disturbance pulse)."""
+        self._apply_disturbance()
+
+    def _after_physics(self) -> None:
+        """Hook: step counters and the state tensors after the physics step."""
+        self.episode_length_buf = self.episode_length_buf + 1
+        self.alive_steps = self.alive_steps + 1
+        self._update_state()
+
+    def _count_bad_worlds(self) -> torch.Tensor:
+        """(N,) bool: worlds that are non-finite, exploded or overflowed a contact buffer, added
+        to ``bad_world_counts`` (logged under Sim/ by pop_episode_stats)."""
+        nonfinite, overflow = self.sim.bad_worlds(self.cfg.termination.max_speed_mps)
+        flags = self.sim.overflow
+        c = self.bad_world_counts
+        self.bad_world_counts = {"nonfinite": c["nonfinite"] + nonfinite.sum(), "overflow": c["overflow"] + overflow.sum(),
+                                 "overflow_rows": c["overflow_rows"] + ((flags & ROW_OVERFLOWS) != 0).sum(),
+                                 "overflow_pool": c["overflow_pool"] + ((flags & POOL_OVERFLOWS) != 0).sum()}
+        return nonfinite | overflow
+
+    def _termination_causes(self, bad: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Hook: why each world terminates this step, by name ((N,) bool each; a world may
+        have several): trunk/thigh contact, tilt beyond the limit, a bad world (_count_bad_worlds)."""
+        return {
+            "contact": self.sim.in_contact(self._bad_lut).any(-1),
+            "tilt": self.projected_gravity[:, 2] > -math.cos(self.cfg.termination.tilt_limit_rad),
+            "bad_world": bad,
+        }
+
+    def _after_step(self, phase: R.Phase, dones: torch.Tensor, time_out: torch.Tensor,
+                    causes: dict[str, torch.Tensor]) -> None:
+        """Hook: after the reward, before the episode statistics and resets (here: start the
+        disturbance pulses of the worlds that entered a phase)."""
+        self._trigger_disturbance(phase)
 
     def reset(self) -> tuple[TensorDict, dict]:
         mask = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
@@ -260,7 +314,7 @@ class LunarPronkEnv(VecEnv):
     # ------------------------------------------------------------------ jumps
     def _update_jumps(self):
         self.in_flight, self.apex_h, jump_ended = R.jump_tracker_step(
-            self.in_flight, self.apex_h, self.com_height, self.cfg.reward.h_thr_m)
+            self.in_flight, self.apex_h, self.com_height, self.h_thr_m)
         jump_ended = jump_ended & ~self.spawn_flight
         self.spawn_flight = self.spawn_flight & self.in_flight
         self.jump_count = self.jump_count + jump_ended.float()
@@ -281,55 +335,36 @@ class LunarPronkEnv(VecEnv):
         return jump_ended, touchdown, landing_ok
 
     # ------------------------------------------------------------------ reward
-    def phase(self):
+    def phase(self) -> R.Phase:
         """(v_thr, G, I_up, I_down) of the current state."""
-        rc = self.cfg.reward
-        v_thr = R.takeoff_velocity_threshold(self.h_cmd, rc.h_stance_m, rc.g_moon_mps2, rc.alpha)
-        g, up, down = R.phase_indicators(self.com_height, self.v_z, rc.h_thr_m, v_thr)
-        return v_thr, g, up, down
+        v_thr = R.takeoff_velocity_threshold(self.h_cmd, self.h_stance_m, self.g_nominal_mps2, self.cfg.reward.alpha)
+        g, up, down = R.phase_indicators(self.com_height, self.v_z, self.h_thr_m, v_thr)
+        return R.Phase(v_thr, g, up, down)
 
-    def _reward(self, jump_ended: torch.Tensor, terminated: torch.Tensor) -> torch.Tensor:
-        rc = self.cfg.reward
-        v_thr, g, up, down = self._phase = self.phase()  # reused by the disturbance trigger
-        if rc.gated:
-            w_takeoff, w_flight, w_land = R.phase_weights(g, up, down)
+    def _reward(self, phase: R.Phase, jump_ended: torch.Tensor, terminated: torch.Tensor) -> torch.Tensor:
+        """Hook: this step's reward (N,): sum of reward.scales[name] * term, over the terms by
+        name (dhim.envs.rewards.TERMS); each weighted term is also in ``reward_terms``."""
+        if self.cfg.reward.gated:
+            w_takeoff, w_flight, w_land = phase.weights
         else:
-            w_takeoff = w_flight = w_land = torch.ones_like(g)
-        terms = {
-            "velocity": rc.w_v * R.velocity_tracking(self.base_lin_vel_b[:, 0], self.vx_cmd, rc.k_v),
-            "regularization": -rc.w_r * R.regularization(
-                self.sim.actuator_force, self.actions, self.last_actions, self.joint_vel,
-                rc.c_torque, rc.c_action_rate, rc.c_joint_vel),
-            "peak": rc.w_peak * R.peak_bonus(self.apex_h, self.h_cmd, rc.delta_h_m, jump_ended),
-            "apex": rc.w_apex * w_flight * R.apex_tracking(
-                R.predicted_apex(self.com_height, self.v_z, self.in_flight, self.apex_h, self.gravity_mps2),
-                self.h_cmd, rc.apex_sigma_m),
-            "takeoff": rc.takeoff_scale * w_takeoff * R.takeoff_reward(self.v_z, v_thr, rc.k_z),
-            "flight": rc.flight_scale * w_flight * R.flight_reward(self.roll, self.pitch, rc.w_f),
-            "land": rc.land_scale * w_land * R.landing_reward(self.v_z, self.foot_heights.clamp(min=0.0), rc.w_h),
-            "termination": rc.termination * terminated.float(),
-        }
+            w_takeoff = w_flight = w_land = torch.ones_like(phase.g)
+        ctx = R.RewardContext(self, self.cfg.reward, phase, w_takeoff, w_flight, w_land, jump_ended, terminated)
         total = torch.zeros(self.num_envs, device=self.device)
-        for k, v in terms.items():
-            v = torch.nan_to_num(v, 0.0, 0.0, 0.0)
-            self.episode_sums[k] = self.episode_sums[k] + v
+        terms = {}
+        for name, fn, scale in self._weighted_terms:
+            v = torch.nan_to_num(fn(ctx) * scale, 0.0, 0.0, 0.0)
+            self.episode_sums[name] = self.episode_sums[name] + v
+            terms[name] = v
             total = total + v
         self.reward_terms = terms
         return total
 
-    # ------------------------------------------------------------------ terminations
-    def _terminated(self) -> torch.Tensor:
-        bad_contact = self.sim.in_contact(self._bad_lut).any(-1)
-        tilt = self.projected_gravity[:, 2] > -math.cos(self.cfg.termination.tilt_limit_rad)
-        return bad_contact | tilt
-
     # ------------------------------------------------------------------ disturbances
-    def _trigger_disturbance(self) -> None:
+    def _trigger_disturbance(self, phase: R.Phase) -> None:
         """Start a pulse when a world enters the takeoff or landing phase (rising edge of its
         phase weight), with the configured probability, unless one is running."""
         dc = self.cfg.sim2real.disturbance
-        v_thr, g, up, down = self._phase  # this step's phase, computed by _reward
-        w_takeoff, _, w_land = R.phase_weights(g, up, down)
+        w_takeoff, _, w_land = phase.weights
         entered = torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
         if dc.on_takeoff:
             entered |= (w_takeoff > 0.5) & (self.prev_w_takeoff < 0.5)
@@ -443,7 +478,7 @@ class LunarPronkEnv(VecEnv):
         z = ground + stance_z + sc.height_offset_m + self._noise_drop_m
         # in the air: the CoM at h_cmd above the terrain under it (and still no foot inside it)
         air = self._rand(0.0, 1.0, n) < sc.air_fraction
-        z_air = under_com + stance_z + (self.h_cmd - cfg.reward.h_stance_m).clamp(min=0.0)
+        z_air = under_com + stance_z + (self.h_cmd - self.stance_com_m).clamp(min=0.0)
         z = torch.where(air, torch.maximum(z, z_air), z)
         qpos = self.sim.stance_qpos_t.expand(n, -1).clone()
         qpos[:, 0:2] = xy
@@ -497,12 +532,12 @@ class LunarPronkEnv(VecEnv):
         yaw_q = yaw_quat(heading(self.base_quat))
         pts = self.com_w.unsqueeze(1) + quat_rotate(yaw_q.unsqueeze(1).expand(-1, self.scan_offsets.shape[0], -1),
                                                     self.scan_offsets.unsqueeze(0).expand(self.num_envs, -1, -1))
-        scan = (self.com_w[:, 2:3] - self.sim.heights.height_at(pts[..., :2]) - self.cfg.reward.h_stance_m).clamp(-1.0, 1.0)
+        scan = (self.com_w[:, 2:3] - self.sim.heights.height_at(pts[..., :2]) - self.stance_com_m).clamp(-1.0, 1.0)
         critic = torch.cat([
             clean,
             self.base_lin_vel_b * oc.lin_vel_scale,
             self.com_height.unsqueeze(-1),
-            (self.gravity_mps2 / self.cfg.reward.g_moon_mps2).unsqueeze(-1),
+            (self.gravity_mps2 / self.g_nominal_mps2).unsqueeze(-1),
             self.disturb_force * 0.1,
             self.friction.unsqueeze(-1),
             self.foot_contact.float(),
