@@ -38,22 +38,6 @@ class PolicySpecError(ValueError):
     """A policy.json that is not ours, is of another version, or contradicts itself."""
 
 
-def obs_scale_vector(obs_cfg, slices: dict[str, tuple[int, int]], dim: int) -> list[float]:
-    """The per-element scale of o_t from the ObsCfg scales (legged_gym): command (lin_vel,
-    lin_vel, h_cmd), ang_vel, joint_pos, joint_vel scales; gravity and last action 1."""
-    v = [1.0] * dim
-    per = {
-        "command": [obs_cfg.lin_vel_scale, obs_cfg.lin_vel_scale, obs_cfg.h_cmd_scale],
-        "ang_vel": [obs_cfg.ang_vel_scale] * 3,
-        "joint_pos": [obs_cfg.joint_pos_scale] * 12,
-        "joint_vel": [obs_cfg.joint_vel_scale] * 12,
-    }
-    for name, vals in per.items():
-        a, b = slices[name]
-        v[a:b] = [float(x) for x in vals]
-    return v
-
-
 def build_spec(env_cfg, onnx_file: str, input_names: list[str], output_names: list[str],
                estimator: dict | None = None, source: dict | None = None) -> dict[str, Any]:
     """The policy.json content for a policy trained on the env config ``env_cfg``
@@ -61,7 +45,7 @@ def build_spec(env_cfg, onnx_file: str, input_names: list[str], output_names: li
     (None: plain PPO); ``source`` (checkpoint, iteration, ...) is recorded as is."""
     import mujoco
 
-    from dhim.envs.lunar_pronk import OBS_DIM, OBS_SLICES
+    from dhim.envs.obs_layout import OBS_DIM, OBS_SLICES, obs_scale
     from dhim.sim.model import FOOT_GEOMS, JOINT_NAMES, build_model
     from dhim.utils.config import to_dict
 
@@ -130,7 +114,7 @@ def build_spec(env_cfg, onnx_file: str, input_names: list[str], output_names: li
         "observation": {
             "dim": OBS_DIM,
             "layout": layout,
-            "scale": obs_scale_vector(oc, OBS_SLICES, OBS_DIM),
+            "scale": obs_scale(oc),
             "clip": oc.clip,
             "formula": "o_t = clip(raw * scale (+ noise, training only), -clip, clip)",
             "noise": {"at_deploy": False, "trained_with": to_dict(nz),
@@ -216,8 +200,8 @@ def export_policy(checkpoint: str, out: str | Path = "policy.onnx") -> tuple[Pat
     import onnxruntime as ort
 
     from dhim.algo.export import export_onnx
-    from dhim.eval.policy import load_policy
     from dhim.checkpoint import find_checkpoint, load_checkpoint
+    from dhim.eval.policy import load_policy
 
     ckpt_path = find_checkpoint(checkpoint)
     ck = load_checkpoint(ckpt_path)  # clear errors for a missing or foreign file, before any simulator

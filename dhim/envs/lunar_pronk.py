@@ -21,16 +21,13 @@ from tensordict import TensorDict
 from dhim.envs import rewards as R
 from dhim.envs.config import EnvCfg
 from dhim.envs.math_utils import heading, quat_rotate, quat_rotate_inverse, yaw_quat
+from dhim.envs.obs_layout import OBS_DIM, OBS_SLICES, obs_noise, obs_scale  # noqa: F401  (OBS_SLICES re-exported)
 from dhim.sim.model import HeightField
 from dhim.sim.simulator import POOL_OVERFLOWS, ROW_OVERFLOWS, Simulator
 from dhim.terrain import TerrainCurriculum, generate_terrain
 
 #: reward terms whose per-episode sums are logged (rate per second of episode)
 REWARD_TERMS = ("velocity", "regularization", "peak", "apex", "takeoff", "flight", "land", "termination")
-#: layout of o_t (45)
-OBS_SLICES = {"command": (0, 3), "ang_vel": (3, 6), "gravity": (6, 9), "joint_pos": (9, 21),
-              "joint_vel": (21, 33), "last_action": (33, 45)}
-OBS_DIM = 45
 
 
 class LunarPronkEnv(VecEnv):
@@ -174,24 +171,14 @@ class LunarPronkEnv(VecEnv):
         return drop
 
     def _make_obs_scale(self) -> torch.Tensor:
-        o = self.cfg.obs
-        v = torch.ones(OBS_DIM, device=self.device)
-        v[0:2] = o.lin_vel_scale
-        v[2] = o.h_cmd_scale
-        v[3:6] = o.ang_vel_scale
-        v[9:21] = o.joint_pos_scale
-        v[21:33] = o.joint_vel_scale
-        return v
+        """Per-element scale of o_t (dhim.envs.obs_layout)."""
+        return torch.tensor(obs_scale(self.cfg.obs), dtype=torch.float32, device=self.device)
 
     def _make_noise_vec(self) -> torch.Tensor:
-        o, nz = self.cfg.obs, self.cfg.obs.noise
-        v = torch.zeros(OBS_DIM, device=self.device)
-        if nz.enabled:
-            v[3:6] = nz.ang_vel * o.ang_vel_scale
-            v[6:9] = nz.gravity
-            v[9:21] = nz.joint_pos * o.joint_pos_scale
-            v[21:33] = nz.joint_vel * o.joint_vel_scale
-            v *= nz.level
+        """Per-element noise half-width of o_t (dhim.envs.obs_layout) times ``noise.level``."""
+        v = torch.tensor(obs_noise(self.cfg.obs), dtype=torch.float32, device=self.device)
+        if self.cfg.obs.noise.enabled:
+            v *= self.cfg.obs.noise.level
         return v
 
     # ------------------------------------------------------------------ state

@@ -39,14 +39,17 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+from dhim.envs.obs_layout import OBS_DIM, obs_slice
 from dhim.utils.config import ConfigError
 
 #: Order of the explicit estimates everywhere in dhim (estimator output, ``est_target``, logs).
 ESTIMATE_NAMES: tuple[str, ...] = ("vx", "vy", "vz", "h")
 
 #: The features of a frame kept by ``long_input: reduced``: o_t[3:21] = base angular velocity
-#: (3), projected gravity (3), joint positions (12) — 18 per frame, 15 × 18 = 270 inputs.
-REDUCED_FRAME_SLICE: tuple[int, int] = (3, 21)
+#: (3), projected gravity (3), joint positions (12) — 18 per frame, 15 × 18 = 270 inputs
+#: (from the table of o_t, dhim.envs.obs_layout).
+_REDUCED = obs_slice("ang_vel", "joint_pos")
+REDUCED_FRAME_SLICE: tuple[int, int] = (_REDUCED.start, _REDUCED.stop)
 
 VARIANTS = ("dual", "short_only", "long_only", "none")
 
@@ -61,7 +64,7 @@ class EstimatorCfg:
     plain PPO, the actor is rsl-rl's ``MLPModel`` and nothing below is used."""
 
     # --- inputs -----------------------------------------------------------------------------
-    obs_dim: int = 45
+    obs_dim: int = OBS_DIM
     """Size of one frame o_t."""
     short_len: int = 6
     """Frames in H_s = o_{t-5..t}."""
