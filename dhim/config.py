@@ -35,6 +35,27 @@ def compose(overrides: list[str] | None = None) -> DictConfig:
     return cfg
 
 
+def group_options(group: str) -> list[str]:
+    """The options of config group ``group`` (the files in configs/<group>/)."""
+    return sorted(p.stem for p in (CONFIG_DIR / group).glob("*.yaml"))
+
+
+def load_preset(group: str, name: str) -> dict:
+    """Option ``name`` of config group ``group`` (configs/<group>/<name>.yaml) as training
+    composes it: its defaults list applied, interpolations resolved against the default config;
+    a plain dict. The one loader of presets for every script (evaluate, play, MATRIX,
+    sim2sim, render_terrain). An unknown option raises ConfigError naming it and the options."""
+    options = group_options(group)
+    if name not in options:
+        raise ConfigError(f"unknown {group} preset {name!r} (options: {', '.join(options)})")
+    return OmegaConf.to_container(compose([f"{group}={name}"])[group], resolve=True)
+
+
+def terrain_preset(name: str) -> TerrainCfg:
+    """The TerrainCfg of terrain preset ``name`` (configs/terrain/<name>.yaml)."""
+    return from_dict(TerrainCfg, load_preset("terrain", name), f"terrain[{name}]")
+
+
 def _plain(node: Any) -> Any:
     return OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else node
 

@@ -41,14 +41,12 @@ SHORT = {
 def load_cfg(preset: str | None) -> TerrainCfg:
     if preset is None:
         return TerrainCfg()
-    from omegaconf import OmegaConf
+    from dhim.config import terrain_preset
 
-    path = REPO / "configs" / "terrain" / f"{preset}.yaml"
-    if not path.exists():
-        known = sorted(p.stem for p in (REPO / "configs" / "terrain").glob("*.yaml"))
-        raise SystemExit(f"no preset {preset!r} ({path}); known: {known}")
-    data = OmegaConf.to_container(OmegaConf.load(path), resolve=True)
-    return from_dict(TerrainCfg, data, "terrain")
+    try:
+        return terrain_preset(preset)
+    except ValueError as e:
+        raise SystemExit(f"--preset: {e}") from None
 
 
 def shaded(ax, heights: np.ndarray, cell: float, vmin: float, vmax: float):

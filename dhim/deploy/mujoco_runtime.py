@@ -33,23 +33,16 @@ from dhim.sim.model import TERRAIN_GEOM, TERRAIN_GROUP
 
 
 def terrain_cfg_for(spec: dict, preset: str | None):
-    """TerrainCfg of a preset (configs/terrain/<preset>.yaml), or the policy's training terrain."""
+    """TerrainCfg of a preset (configs/terrain/<preset>.yaml, dhim.config.terrain_preset), or
+    the policy's training terrain."""
     from dhim.terrain.config import TerrainCfg
     from dhim.utils.config import from_dict
 
-    if preset is None:
-        data = spec["terrain"]
-    else:
-        import yaml
+    if preset is not None:
+        from dhim.config import terrain_preset
 
-        from dhim.sim.model import REPO_ROOT
-
-        p = REPO_ROOT / "configs" / "terrain" / f"{preset}.yaml"
-        if not p.is_file():
-            options = sorted(q.stem for q in p.parent.glob("*.yaml"))
-            raise ValueError(f"unknown terrain {preset!r} (options: {', '.join(options)})")
-        data = yaml.safe_load(p.read_text()) or {}
-    return from_dict(TerrainCfg, data, "terrain")
+        return terrain_preset(preset)
+    return from_dict(TerrainCfg, spec["terrain"], "terrain")
 
 
 def sim_cfg_for(spec: dict):

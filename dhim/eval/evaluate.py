@@ -71,25 +71,26 @@ def plan_evaluation(path: str, spec: EvalSpec) -> EvalPlan:
     naming the flag, before a terrain is generated or a simulator is built."""
     from omegaconf import OmegaConf
 
-    from dhim.config import CONFIG_DIR
-    from dhim.eval.policy import terrain_override
+    from dhim.checkpoint import find_checkpoint, load_checkpoint
+    from dhim.config import group_options, terrain_preset
     from dhim.terrain.config import TerrainCfg
     from dhim.terrain.grid import column_types
-    from dhim.checkpoint import find_checkpoint, load_checkpoint
     from dhim.utils.config import from_dict
 
     spec.validate()
     ck = load_checkpoint(find_checkpoint(path))
-    try:
-        preset = terrain_override(spec.terrain)
-    except ValueError as e:
-        raise ValueError(f"--terrain: {e}") from e
-    tcfg = preset or OmegaConf.to_container(OmegaConf.create(ck["config"]["terrain"]), resolve=True)
-    t = from_dict(TerrainCfg, tcfg, "terrain")
+    if spec.terrain is not None:
+        try:
+            t = terrain_preset(spec.terrain)
+        except ValueError as e:
+            raise ValueError(f"--terrain: {e}") from e
+    else:
+        t = from_dict(TerrainCfg, OmegaConf.to_container(OmegaConf.create(ck["config"]["terrain"]), resolve=True),
+                      "terrain")
     t.validate("terrain")
-    if spec.sim2real is not None and not (CONFIG_DIR / "sim2real" / f"{spec.sim2real}.yaml").is_file():
-        options = sorted(q.stem for q in (CONFIG_DIR / "sim2real").glob("*.yaml"))
-        raise ValueError(f"--sim2real: unknown group {spec.sim2real!r} (options: {', '.join(options)}, trained)")
+    if spec.sim2real is not None and spec.sim2real not in group_options("sim2real"):
+        raise ValueError(f"--sim2real: unknown group {spec.sim2real!r} "
+                         f"(options: {', '.join(group_options('sim2real'))}, trained)")
     where = f"the terrain of {path}" if spec.terrain is None else f"terrain {spec.terrain!r}"
     if t.kind == "plane":
         present, rows = ["plane"], None

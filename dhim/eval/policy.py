@@ -8,10 +8,9 @@ from pathlib import Path
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from dhim.config import build_env_cfg, check_top_level
-from dhim.envs.config import EnvCfg
-from dhim.terrain.config import TerrainCfg
 from dhim.checkpoint import find_checkpoint, load_checkpoint
+from dhim.config import build_env_cfg, check_top_level, load_preset, terrain_preset
+from dhim.envs.config import EnvCfg, Sim2RealCfg
 from dhim.train import make_runner
 from dhim.utils.config import from_dict
 
@@ -41,24 +40,12 @@ class LoadedPolicy:
         return getattr(self.actor, "last_estimates", None)
 
 
-def terrain_override(name: str | None) -> dict | None:
-    """A terrain preset name (configs/terrain/<name>.yaml) -> its mapping."""
-    if name is None:
-        return None
-    from dhim.config import CONFIG_DIR
-
-    p = CONFIG_DIR / "terrain" / f"{name}.yaml"
-    if not p.is_file():
-        options = sorted(q.stem for q in (CONFIG_DIR / "terrain").glob("*.yaml"))
-        raise ValueError(f"unknown terrain {name!r} (options: {', '.join(options)})")
-    return OmegaConf.to_container(OmegaConf.load(p), resolve=True)
-
-
 def load_policy(path: str, device: str = "auto", num_envs: int = 1, terrain: str | None = None,
                 env_cfg_edit=None, sim2real: str | None = None) -> LoadedPolicy:
     """Rebuild env + runner from the checkpoint's own config and load its weights.
 
-    ``terrain`` replaces the terrain with a preset; ``sim2real`` with another sim2real group;
+    ``terrain`` replaces the terrain with a preset, ``sim2real`` the sim2real group with another
+    option (both through dhim.config.load_preset);
     ``env_cfg_edit(EnvCfg) -> EnvCfg`` may change anything else (evaluation commands...)."""
     from dhim.envs.lunar_pronk import LunarPronkEnv
     from dhim.sim.simulator import resolve_device
@@ -74,17 +61,11 @@ def load_policy(path: str, device: str = "auto", num_envs: int = 1, terrain: str
     cfg.device = dev
     cfg.num_envs = int(num_envs)
     env_cfg: EnvCfg = build_env_cfg(cfg, num_envs=int(num_envs))
-    t = terrain_override(terrain)
-    if t is not None:
-        env_cfg = dataclasses.replace(env_cfg, terrain=from_dict(TerrainCfg, t, "terrain"))
+    if terrain is not None:
+        env_cfg = dataclasses.replace(env_cfg, terrain=terrain_preset(terrain))
     if sim2real is not None:
-        from dhim.config import CONFIG_DIR
-        from dhim.envs.config import Sim2RealCfg
-
-        p = CONFIG_DIR / "sim2real" / f"{sim2real}.yaml"
-        if not p.is_file():
-            raise ValueError(f"unknown sim2real {sim2real!r}")
-        env_cfg = dataclasses.replace(env_cfg, sim2real=from_dict(Sim2RealCfg, OmegaConf.to_container(OmegaConf.load(p)), "sim2real"))
+        env_cfg = dataclasses.replace(env_cfg, sim2real=from_dict(Sim2RealCfg, load_preset("sim2real", sim2real),
+                                                                  f"sim2real[{sim2real}]"))
     # evaluation and replay start every episode on the ground (training may start some in the air)
     env_cfg = dataclasses.replace(env_cfg, spawn=dataclasses.replace(env_cfg.spawn, air_fraction=0.0))
     if env_cfg_edit is not None:

@@ -28,17 +28,13 @@ SCENE_LABELS = {
 
 
 def scene_terrain_cfg(name: str) -> TerrainCfg:
-    """The TerrainCfg of preset configs/terrain/<name>.yaml (the preset's keys over the defaults)."""
-    from omegaconf import OmegaConf
+    """The TerrainCfg of preset configs/terrain/<name>.yaml (dhim.config.terrain_preset)."""
+    from dhim.config import terrain_preset
 
-    from dhim.config import CONFIG_DIR
-    from dhim.utils.config import from_dict
-
-    p = CONFIG_DIR / "terrain" / f"{name}.yaml"
-    if not p.is_file():
-        options = sorted(q.stem for q in (CONFIG_DIR / "terrain").glob("*.yaml"))
-        raise ValueError(f"unknown terrain scene {name!r} (presets: {', '.join(options)})")
-    cfg = from_dict(TerrainCfg, OmegaConf.to_container(OmegaConf.load(p), resolve=True), f"terrain[{name}]")
+    try:
+        cfg = terrain_preset(name)
+    except ValueError as e:
+        raise ValueError(f"terrain scene: {e}") from e
     if cfg.kind == "plane":
         raise ValueError(f"terrain scene {name!r} is a plane: the twin needs a heightfield scene")
     return cfg
