@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from pathlib import Path
 
 import pytest
 import torch
-import yaml
 
 from dhim.estimator import (
     DualHorizonEstimator,
@@ -20,8 +19,6 @@ from dhim.estimator import (
     regression_loss,
 )
 from dhim.utils.config import ConfigError, from_dict
-
-CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
 
 # --- InfoNCE ---------------------------------------------------------------------------------
@@ -265,13 +262,32 @@ def test_losses_bound_the_infonce_batch_and_skip_invalid_rows():
 
 # --- config -----------------------------------------------------------------------------------
 def test_estimator_yaml_configs_build_strictly():
+    from dhim.config import group_options, load_preset
+
     variants = {}
-    for path in sorted((CONFIGS / "estimator").glob("*.yaml")):
-        cfg = from_dict(EstimatorCfg, yaml.safe_load(path.read_text()), f"estimator[{path.stem}]")
-        assert cfg.variant == path.stem
-        variants[path.stem] = cfg
+    for name in group_options("estimator"):
+        cfg = from_dict(EstimatorCfg, load_preset("estimator", name), f"estimator[{name}]")
+        assert cfg.variant == name
+        variants[name] = cfg
     assert set(variants) == {"dual", "short_only", "long_only", "none"}
     assert variants["dual"] == EstimatorCfg()  # the yaml spells out the dataclass defaults
+    # the ablations are dual.yaml with another variant, nothing else
+    for name in ("short_only", "long_only"):
+        assert dataclasses.replace(variants[name], variant="dual") == variants["dual"]
+
+
+def test_estimator_history_lengths_follow_the_env_histories():
+    """short_len / long_len are the env's task.obs values (interpolated), never a second value."""
+    from omegaconf import OmegaConf
+
+    from dhim.config import build_env_cfg, build_runner_cfg, compose
+
+    cfg = compose(["device=cpu", "task.obs.short_len=4", "task.obs.long_len=9", "estimator=long_only"])
+    est = OmegaConf.to_container(cfg.estimator, resolve=True)
+    assert (est["short_len"], est["long_len"]) == (4, 9)
+    env = build_env_cfg(cfg, num_envs=1)
+    actor_est = build_runner_cfg(cfg)["actor"]["estimator"]
+    assert (actor_est["short_len"], actor_est["long_len"]) == (env.obs.short_len, env.obs.long_len) == (4, 9)
 
 
 @pytest.mark.parametrize(

@@ -1,11 +1,12 @@
 # Dual-Horizon Hybrid Internal Model (ours, paper Sec. II-B). Fields of dhim.estimator.EstimatorCfg;
 # the docstring of dhim/estimator/config.py justifies every default the paper leaves open.
-# Copied into the runner dict's actor.estimator and algorithm.estimator by
-# dhim.algo.apply_estimator_cfg.
+# The base of the short_only / long_only ablations (each is this file plus its difference).
+# Copied into the runner dict's actor.estimator by dhim.algo.apply_estimator_cfg (the
+# algorithm reads it from the actor).
 variant: dual          # f_s -> v_z, h_s ; f_l -> v_x, v_y, h, h_l
 obs_dim: 45
-short_len: 6           # H_s = o_{t-5..t}
-long_len: 15           # H_l = o_{t-42}, o_{t-39}, ..., o_t
+short_len: ${task.obs.short_len}   # H_s = o_{t-5..t}: the env's history, never a second value
+long_len: ${task.obs.long_len}     # H_l = o_{t-42}, o_{t-39}, ..., o_t (every task.obs.long_stride-th step)
 long_input: full       # full: 15 x 45 = 675 inputs; reduced: 15 x 18 (o[3:21]) = 270, the paper's figure
 obs_normalization: true   # running per-feature frame statistics (shared by all frames and phi)
 hidden_dims: [128, 64]    # [in, 128, 64, out] (paper)

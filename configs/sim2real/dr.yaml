@@ -1,12 +1,9 @@
-# Sim-to-real adaptation "dr" (paper Sec. IV-B, Table II): gravity DR true, phase-triggered disturbance false.
+# Sim-to-real adaptation "dr" (paper Sec. IV-B, Table II):
+# dr_pd.yaml with gravity DR on, phase-triggered disturbance off.
+defaults:
+  - dr_pd
+  - _self_
+
 name: dr
-gravity:
-  enabled: true
-  range_mps2: [0.68, 2.56]     # 1.62 +- 0.94: the 0-1.2 kg cable-tension fluctuation on the 12.5 kg robot
 disturbance:
   enabled: false
-  probability: 0.5
-  force_range_n: [3.0, 11.8]   # up to the measured 1.2 kg-equivalent (1.2 x 9.81 N)
-  duration_range_s: [0.02, 0.1]
-  on_takeoff: true
-  on_landing: true

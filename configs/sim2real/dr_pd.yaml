@@ -1,4 +1,6 @@
-# Sim-to-real adaptation "dr_pd" (paper Sec. IV-B, Table II): gravity DR true, phase-triggered disturbance true.
+# Sim-to-real adaptation "dr_pd" (paper Sec. IV-B, Table II; the default): gravity DR and the
+# phase-triggered disturbance. Fields of dhim.envs.config.Sim2RealCfg. The base of none / dr / pd,
+# each of which is this file with one or both parts switched off.
 name: dr_pd
 gravity:
   enabled: true
