@@ -97,3 +97,27 @@ def config_for_resume(cfg: DictConfig, ckpt_path: str, overrides: list[str] | No
             saved[key] = cfg[key]
     saved.resume = cfg.resume
     return saved
+
+
+# ==================================================================================================
+# Issue 17 ("one place for each thing", branch refac-cfg): config-key migrations.
+# Each is idempotent (today's layout passes through unchanged) and returns a new dict.
+# ==================================================================================================
+
+
+def migrate_estimator_one_copy(cfg: dict) -> dict:
+    """The estimator config has one place, ``actor.estimator`` (DHPPO reads it from the actor):
+    drop the algorithm's copy — ``algo.algorithm.estimator`` in a run config, ``algorithm.estimator``
+    in a runner dict saved as a bare DHPPO's ``config``. DHPPO refused the two copies to differ,
+    so the actor's (or, in a run config, the ``estimator`` group) holds everything that is lost."""
+    import copy
+
+    out = copy.deepcopy(cfg)
+    for runner in (out.get("algo"), out):
+        if isinstance(runner, dict) and isinstance(runner.get("algorithm"), dict):
+            runner["algorithm"].pop("estimator", None)
+    return out
+
+
+CONFIG_MIGRATIONS.append(migrate_estimator_one_copy)
+# ========================================================================= end of issue-17 migrations

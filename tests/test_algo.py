@@ -9,14 +9,12 @@ from __future__ import annotations
 
 import copy
 import os
-from pathlib import Path
 from types import SimpleNamespace
 
 import onnx
 import onnxruntime as ort
 import pytest
 import torch
-import yaml
 from rsl_rl.algorithms import PPO
 from rsl_rl.models import MLPModel
 from tensordict import TensorDict
@@ -25,10 +23,10 @@ from dhim.algo import apply_estimator_cfg
 from dhim.algo.actor import DHActorModel
 from dhim.algo.export import export_onnx
 from dhim.algo.ppo import DHPPO
+from dhim.config import load_preset
 from dhim.estimator import EstimatorCfg, future_index, future_mask
 from dhim.utils.config import ConfigError, to_dict
 
-CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 N, T, A, CRITIC_DIM = 16, 8, 12, 20
 VARIANTS = ["dual", "short_only", "long_only"]
 
@@ -54,8 +52,8 @@ def make_obs(g: torch.Generator, n: int = N) -> TensorDict:
 
 
 def runner_cfg(variant: str, **est_overrides) -> dict:
-    cfg = yaml.safe_load((CONFIGS / "algo" / "ppo.yaml").read_text())
-    est = yaml.safe_load((CONFIGS / "estimator" / f"{variant}.yaml").read_text())
+    cfg = load_preset("algo", "ppo")
+    est = load_preset("estimator", variant)  # as training composes it (defaults list, interpolations)
     est.update(est_overrides)
     cfg = apply_estimator_cfg(cfg, est)
     cfg["num_steps_per_env"] = T
@@ -249,7 +247,6 @@ def test_variant_none_is_plain_ppo():
     ours = build(cfg=cfg)
     plain_cfg = copy.deepcopy(cfg)
     plain_cfg["algorithm"]["class_name"] = "PPO"
-    del plain_cfg["algorithm"]["estimator"]
     plain = build(cfg=plain_cfg)
     assert type(ours) is DHPPO and type(plain) is PPO and type(ours.actor) is MLPModel
     assert ours.estimator is None and ours.estimator_optimizer is None
@@ -262,16 +259,18 @@ def test_variant_none_is_plain_ppo():
     assert_state_equal(snapshot(ours.critic), snapshot(plain.critic))
 
 
-def test_mismatched_estimator_configs_are_refused():
-    cfg = runner_cfg("dual")
-    cfg["algorithm"]["estimator"]["tau"] = 0.5
-    with pytest.raises(ConfigError, match="tau"):
-        build(cfg=cfg)
-    cfg = runner_cfg("dual")
-    cfg["actor"]["class_name"] = "MLPModel"
-    del cfg["actor"]["estimator"], cfg["actor"]["short_hist_group"], cfg["actor"]["long_hist_group"]
-    with pytest.raises(ConfigError, match="no estimator"):
-        build(cfg=cfg)
+def test_the_estimator_config_has_one_place_the_actor():
+    cfg = runner_cfg("dual", tau=0.5)
+    assert "estimator" not in cfg["algorithm"] and cfg["actor"]["estimator"]["tau"] == 0.5
+    alg = build(cfg=cfg)
+    assert alg.estimator_cfg is alg.actor.estimator_cfg and alg.estimator_cfg.tau == 0.5
+    # a second copy (the layout before) is refused, naming where the config lives now
+    two = copy.deepcopy(cfg)
+    two["algorithm"]["estimator"] = copy.deepcopy(cfg["actor"]["estimator"])
+    with pytest.raises(ConfigError, match=r"algorithm\.estimator.*actor\.estimator"):
+        build(cfg=two)
+    with pytest.raises(ConfigError, match=r"algorithm\.estimator"):
+        apply_estimator_cfg(two, cfg["actor"]["estimator"])
 
 
 # --- checkpoints -----------------------------------------------------------------------------
@@ -296,7 +295,8 @@ def test_save_load_restores_everything_bit_for_bit(tmp_path):
     for key in ("actor_state_dict", "critic_state_dict", "optimizer_state_dict", "estimator_optimizer_state_dict"):
         assert key in loaded
     assert loaded["estimator_cfg"] == to_dict(EstimatorCfg())
-    assert loaded["config"]["algorithm"]["estimator"] == to_dict(EstimatorCfg())
+    assert loaded["config"]["actor"]["estimator"] == to_dict(EstimatorCfg())
+    assert "estimator" not in loaded["config"]["algorithm"]  # one copy, the actor's
     assert loaded["actor_state_dict"]["obs_normalizer.count"] > 0
     assert loaded["actor_state_dict"]["estimator.frame_normalizer.count"] > 0
     assert loaded["critic_state_dict"]["obs_normalizer.count"] > 0

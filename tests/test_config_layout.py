@@ -5,6 +5,7 @@ taken at commit a4aded8, before the layout changed)."""
 
 from __future__ import annotations
 
+import copy
 import json
 from pathlib import Path
 
@@ -32,7 +33,10 @@ def _group(cfg, key: str) -> dict:
 def test_estimator_variants_resolve_as_before(variant):
     cfg = compose([f"estimator={variant}", "device=cpu"])
     assert _group(cfg, "estimator") == OLD["estimator"][variant]
-    assert build_runner_cfg(cfg) == OLD["runner"][variant]
+    # the runner dict: the same, less the algorithm's copy of the estimator config
+    old = copy.deepcopy(OLD["runner"][variant])
+    old["algorithm"].pop("estimator")
+    assert build_runner_cfg(cfg) == old
 
 
 @pytest.mark.parametrize("variant", ["none", "dr", "pd", "dr_pd"])

@@ -1,9 +1,9 @@
 # rsl-rl-lib 5.5 runner dict (OnPolicyRunner's train_cfg), HIMLoco / legged_gym PPO values.
 #
-# The estimator config is NOT written here: the train script copies the chosen
-# configs/estimator/<variant>.yaml into `actor.estimator` and `algorithm.estimator` with
-# dhim.algo.apply_estimator_cfg(runner_cfg, estimator_cfg), which also swaps the actor to
-# rsl-rl's plain MLPModel for `estimator=none`. Both copies must be identical (DHPPO checks).
+# The estimator config is NOT written here: the train script puts the chosen
+# configs/estimator/<variant>.yaml into `actor.estimator` (its one place: DHPPO reads it from
+# the actor) with dhim.algo.apply_estimator_cfg(runner_cfg, estimator_cfg), which also swaps the
+# actor to rsl-rl's plain MLPModel for `estimator=none`.
 #
 # rsl-rl passes every key of `actor` (minus class_name) to the actor's constructor and every
 # key of `algorithm` to the algorithm's; old pre-4.0 keys (`policy`, `empirical_normalization`)
@@ -38,7 +38,7 @@ algorithm:
   optimizer: adam
   normalize_advantage_per_mini_batch: false
   use_mixed_precision: false
-  # estimator: <- filled in by apply_estimator_cfg from configs/estimator/<variant>.yaml
+  # (no estimator here: DHPPO reads the actor's)
 
 actor:
   class_name: dhim.algo.actor:DHActorModel   # apply_estimator_cfg makes it MLPModel for `none`
@@ -53,7 +53,7 @@ actor:
     std_type: scalar
   short_hist_group: short_hist               # (N, 6*45), oldest -> newest
   long_hist_group: long_hist                 # (N, 15*45), o_{t-42}, o_{t-39}, ..., o_t
-  # estimator: <- filled in by apply_estimator_cfg
+  # estimator: <- filled in by apply_estimator_cfg from configs/estimator/<variant>.yaml
 
 critic:
   class_name: MLPModel

@@ -1,7 +1,8 @@
 """PPO that also trains the dual-horizon estimator (SPEC §5).
 
 Selected in the runner dict by ``algorithm.class_name: "dhim.algo.ppo:DHPPO"``; rsl-rl passes
-the other ``algorithm`` keys to the constructor, ``estimator`` among them.
+the other ``algorithm`` keys to the constructor. The estimator config is the actor's
+(``actor.estimator``, ``DHActorModel.estimator_cfg``): its one place.
 
 What it changes relative to rsl-rl's PPO:
 
@@ -36,8 +37,8 @@ What it changes relative to rsl-rl's PPO:
   iteration over the whole rollout, like rsl-rl's normalizers), not by PPO: PPO's part of the
   update leaves the estimator exactly as it was.
 
-With ``estimator.variant: none`` the actor is a plain ``MLPModel`` and DHPPO is plain PPO
-(plus the config in checkpoints).
+With ``estimator.variant: none`` the actor is a plain ``MLPModel`` (no estimator config) and
+DHPPO is plain PPO (plus the config in checkpoints).
 """
 
 from __future__ import annotations
@@ -53,9 +54,10 @@ from rsl_rl.storage import RolloutStorage
 from rsl_rl.utils import reduce_gradients_in_buckets, resolve_optimizer
 from tensordict import TensorDict
 
+from dhim.algo import ALGORITHM_ESTIMATOR_GONE
 from dhim.estimator import ESTIMATE_NAMES, DualHorizonEstimator, EstimatorCfg
 from dhim.estimator import losses as L
-from dhim.utils.config import ConfigError, from_dict, to_dict
+from dhim.utils.config import ConfigError, to_dict
 
 
 class DHPPO(PPO):
@@ -66,36 +68,16 @@ class DHPPO(PPO):
         actor: MLPModel,
         critic: MLPModel,
         storage: RolloutStorage,
-        estimator: dict | EstimatorCfg | None = None,
         optimizer: str = "adam",
         learning_rate: float = 0.001,
         **kwargs,
     ) -> None:
+        if "estimator" in kwargs:  # the layout before the estimator config had one place
+            raise ConfigError(ALGORITHM_ESTIMATOR_GONE)
         super().__init__(actor, critic, storage, optimizer=optimizer, learning_rate=learning_rate, **kwargs)
         est_module: DualHorizonEstimator | None = getattr(self._raw_actor, "estimator", None)
-        if estimator is None:
-            cfg = self._raw_actor.estimator_cfg if est_module is not None else EstimatorCfg(variant="none")
-        elif isinstance(estimator, EstimatorCfg):
-            cfg = estimator
-        else:
-            cfg = from_dict(EstimatorCfg, estimator, "algorithm.estimator")
-        if est_module is None and cfg.enabled:
-            raise ConfigError(
-                f"algorithm.estimator.variant is {cfg.variant!r} but the actor "
-                f"({type(self._raw_actor).__name__}) has no estimator: use actor.class_name "
-                "'dhim.algo.actor:DHActorModel'"
-            )
-        if est_module is not None:
-            if not cfg.enabled:
-                raise ConfigError("algorithm.estimator.variant is 'none' but the actor has an estimator")
-            ours, theirs = to_dict(cfg), to_dict(self._raw_actor.estimator_cfg)
-            diff = sorted(k for k in ours if ours[k] != theirs.get(k))
-            if diff:
-                raise ConfigError(
-                    "algorithm.estimator and actor.estimator differ in "
-                    + ", ".join(f"{k} ({ours[k]!r} vs {theirs.get(k)!r})" for k in diff)
-                    + ": copy one estimator config into both (dhim.algo.apply_estimator_cfg)"
-                )
+        # the actor's estimator config, the one copy; a plain actor is plain PPO (variant none)
+        cfg = self._raw_actor.estimator_cfg if est_module is not None else EstimatorCfg(variant="none")
         self.estimator_cfg = cfg
         self.estimator = est_module
         self.estimator_optimizer: torch.optim.Optimizer | None = None
@@ -119,23 +101,23 @@ class DHPPO(PPO):
         missing = [g for g in needed if g not in st.observations.keys()]
         if missing:
             raise ConfigError(
-                f"algorithm.estimator: observation groups {missing} are not in the rollout storage "
+                f"actor.estimator: observation groups {missing} are not in the rollout storage "
                 f"(env groups: {list(st.observations.keys())})"
             )
         if st.observations[cfg.target_group].shape[-1] != len(ESTIMATE_NAMES):
             raise ConfigError(
-                f"algorithm.estimator.target_group: {cfg.target_group!r} must hold {len(ESTIMATE_NAMES)} values "
+                f"actor.estimator.target_group: {cfg.target_group!r} must hold {len(ESTIMATE_NAMES)} values "
                 f"{list(ESTIMATE_NAMES)}, has {st.observations[cfg.target_group].shape[-1]}"
             )
         for branch in cfg.branches:
             if cfg.delta(branch) >= st.num_transitions_per_env:
                 raise ConfigError(
-                    f"algorithm.estimator.delta_{branch}: {cfg.delta(branch)} must be < num_steps_per_env "
+                    f"actor.estimator.delta_{branch}: {cfg.delta(branch)} must be < num_steps_per_env "
                     f"({st.num_transitions_per_env}), or no sample has a future target"
                 )
         batch = st.num_transitions_per_env * st.num_envs
         if batch < cfg.num_mini_batches:
-            raise ConfigError(f"algorithm.estimator.num_mini_batches: {cfg.num_mini_batches} > rollout size {batch}")
+            raise ConfigError(f"actor.estimator.num_mini_batches: {cfg.num_mini_batches} > rollout size {batch}")
 
     @staticmethod
     def construct_algorithm(obs: TensorDict, env, cfg: dict, device: str) -> "DHPPO":

@@ -1,10 +1,10 @@
 """Configuration of the Dual-Horizon Hybrid Internal Model (SPEC §5, paper Sec. II-B).
 
 One ``EstimatorCfg`` describes both the networks (read by the actor model that owns them) and
-their training (read by :class:`dhim.algo.ppo.DHPPO`). The train script copies the chosen
-``configs/estimator/<variant>.yaml`` into ``actor.estimator`` and ``algorithm.estimator`` of the
-rsl-rl runner dict (see :func:`dhim.algo.apply_estimator_cfg`); both are built with
-``from_dict(EstimatorCfg, d)`` and must agree.
+their training (read by :class:`dhim.algo.ppo.DHPPO`, from the actor). The train script puts the
+chosen ``configs/estimator/<variant>.yaml`` into ``actor.estimator`` of the rsl-rl runner dict
+(see :func:`dhim.algo.apply_estimator_cfg`), its one place. Its history lengths ``short_len`` /
+``long_len`` are interpolated from the env's ``task.obs`` in the YAML, so they cannot disagree.
 
 Defaults that the paper leaves open, and why:
 

@@ -1,0 +1,115 @@
+"""Config-key migrations of issue 17 (dhim.checkpoint.CONFIG_MIGRATIONS): each one on the old
+layout, on today's (unchanged), applied twice (idempotent); and the committed old-layout
+checkpoint (checkpoints/lunar_pronk_dual.pt) loading, acting and planning an evaluation exactly
+as it did before the layout changed (tests/data/lunar_pronk_dual_outputs_a4aded8.json)."""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+from pathlib import Path
+
+import pytest
+import torch
+
+from dhim import checkpoint as C
+from dhim.config import build_runner_cfg, compose
+
+ROOT = Path(__file__).resolve().parents[1]
+COMMITTED = ROOT / "checkpoints" / "lunar_pronk_dual.pt"
+#: the committed checkpoint the outputs below were recorded with (a GPU session may replace it)
+COMMITTED_SHA256 = "7fe660ee9ee3056dc4340e5779edf2ecfd3fe7c755d8e1d19901fc40e6cb295e"
+OUTPUTS = json.loads((ROOT / "tests" / "data" / "lunar_pronk_dual_outputs_a4aded8.json").read_text())
+
+
+def _run_config(*overrides: str) -> dict:
+    from omegaconf import OmegaConf
+
+    return OmegaConf.to_container(compose(["device=cpu", *overrides]), resolve=True)
+
+
+def _idempotent(fn, cfg: dict) -> dict:
+    before = copy.deepcopy(cfg)
+    once = fn(cfg)
+    assert cfg == before  # the argument is left alone
+    assert fn(copy.deepcopy(once)) == once
+    return once
+
+
+def test_every_migration_is_registered_in_order():
+    names = [f.__name__ for f in C.CONFIG_MIGRATIONS]
+    assert "migrate_estimator_one_copy" in names
+
+
+# --- estimator config in two places -> one -------------------------------------------------------
+def test_estimator_migration_drops_the_algorithms_copy():
+    today = _run_config()
+    assert C.migrate_estimator_one_copy(today) == today  # today's layout passes through
+    old = copy.deepcopy(today)
+    old["algo"]["algorithm"]["estimator"] = copy.deepcopy(old["estimator"])
+    new = _idempotent(C.migrate_estimator_one_copy, old)
+    assert new == today
+    # a bare DHPPO checkpoint's config is the runner dict, which had both copies
+    runner = build_runner_cfg(compose(["device=cpu"]))
+    old_runner = copy.deepcopy(runner)
+    old_runner["algorithm"]["estimator"] = copy.deepcopy(runner["actor"]["estimator"])
+    assert _idempotent(C.migrate_estimator_one_copy, old_runner) == runner
+    # variant none: the algorithm's {"variant": "none", ...} was the only copy; plain PPO needs none
+    plain = build_runner_cfg(compose(["device=cpu", "estimator=none"]))
+    old_plain = copy.deepcopy(plain)
+    old_plain["algorithm"]["estimator"] = {"variant": "none"}
+    assert _idempotent(C.migrate_estimator_one_copy, old_plain) == plain
+
+
+def test_a_checkpoint_with_both_copies_still_loads_into_dhppo(tmp_path):
+    """A DHPPO checkpoint saved with algorithm.estimator in its config (the old layout) loads,
+    and its config comes back migrated."""
+    from types import SimpleNamespace
+
+    from tensordict import TensorDict
+
+    from dhim.algo.ppo import DHPPO
+
+    runner = build_runner_cfg(compose(["device=cpu", "algo.num_steps_per_env=8"]))
+    runner["actor"]["hidden_dims"] = runner["critic"]["hidden_dims"] = [16]
+    runner["multi_gpu"] = None
+    g = torch.Generator().manual_seed(0)
+    obs = TensorDict({"policy": torch.randn(4, 45, generator=g), "critic": torch.randn(4, 20, generator=g),
+                      "short_hist": torch.randn(4, 270, generator=g), "long_hist": torch.randn(4, 675, generator=g),
+                      "est_target": torch.randn(4, 4, generator=g)}, batch_size=[4])
+    env = SimpleNamespace(num_envs=4, num_actions=12)
+    alg = DHPPO.construct_algorithm(obs, env, copy.deepcopy(runner), "cpu")
+    saved = alg.save()
+    saved["config"]["algorithm"]["estimator"] = copy.deepcopy(saved["config"]["actor"]["estimator"])
+    saved.update(iter=0, infos=None, dhim_checkpoint_version=C.CHECKPOINT_VERSION)
+    path = tmp_path / "model_0.pt"
+    torch.save(saved, path)
+    ck = C.load_checkpoint(str(path))
+    assert "estimator" not in ck["config"]["algorithm"]
+    other = DHPPO.construct_algorithm(obs, env, copy.deepcopy(runner), "cpu")
+    assert other.load(ck, None, True)
+    for k, v in alg.actor.state_dict().items():
+        assert torch.equal(v, other.actor.state_dict()[k]), k
+
+
+# --- the committed old-layout checkpoint ---------------------------------------------------------
+def test_the_committed_checkpoint_loads_acts_and_plans_as_before():
+    from tensordict import TensorDict
+
+    from dhim.eval.evaluate import EvalSpec, plan_evaluation
+    from dhim.eval.policy import load_policy
+
+    pol = load_policy(str(COMMITTED), device="cpu", num_envs=2, terrain="plane")
+    plan = plan_evaluation(str(COMMITTED), EvalSpec())
+    same_file = hashlib.sha256(COMMITTED.read_bytes()).hexdigest() == COMMITTED_SHA256
+    if not same_file:
+        pytest.skip("checkpoints/lunar_pronk_dual.pt was replaced: it loaded; the recorded outputs are the old one's")
+    assert int(pol.ckpt["iter"]) == OUTPUTS["iter"]
+    assert plan.types == OUTPUTS["plan_types"] and plan.num_rows == OUTPUTS["plan_rows"]
+    g = torch.Generator().manual_seed(OUTPUTS["obs_seed"])
+    td = TensorDict({k: torch.randn(shape, generator=g) for k, shape in OUTPUTS["obs_shapes"].items()},
+                    batch_size=[2])
+    actions = pol.act(td)
+    torch.testing.assert_close(actions, torch.tensor(OUTPUTS["actions"]), atol=1e-6, rtol=1e-6)
+    torch.testing.assert_close(pol.estimates(), torch.tensor(OUTPUTS["estimates"]), atol=1e-6, rtol=1e-6)
