@@ -119,5 +119,21 @@ def migrate_estimator_one_copy(cfg: dict) -> dict:
     return out
 
 
+def migrate_terrain_proportions_by_name(cfg: dict) -> dict:
+    """``terrain.proportions`` as the mapping type name -> share (zero shares left out) instead
+    of the positional nine-entry list, read in the order that list had
+    (dhim.terrain.config.LEGACY_PROPORTIONS_ORDER, frozen: not today's registry)."""
+    import copy
+
+    from dhim.terrain.config import proportions_by_name
+
+    out = copy.deepcopy(cfg)
+    terrain = out.get("terrain")
+    if isinstance(terrain, dict) and isinstance(terrain.get("proportions"), (list, tuple)):
+        terrain["proportions"] = proportions_by_name(terrain["proportions"], "terrain.proportions")
+    return out
+
+
 CONFIG_MIGRATIONS.append(migrate_estimator_one_copy)
+CONFIG_MIGRATIONS.append(migrate_terrain_proportions_by_name)
 # ========================================================================= end of issue-17 migrations

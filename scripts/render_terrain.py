@@ -4,7 +4,8 @@
 
 Left: a hillshaded plan view of the whole grid (world x to the right = rows = difficulty,
 world y up = columns = terrain types), spawn points as dots. Right: one close-up of each of
-the nine types at difficulty D (default 0.8), labelled with type, d and height range.
+the terrain types (the registry, dhim/terrain/subterrains.py) at difficulty D (default 0.8),
+labelled with type, d and height range.
 ``--preset`` loads configs/terrain/NAME.yaml (e.g. curriculum, mare_plains, crater);
 without it the TerrainCfg defaults (= curriculum.yaml) are used.
 """
@@ -21,22 +22,9 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:  # running from a checkout without `pip install -e .`
     sys.path.insert(0, str(REPO))
 
-from dhim.terrain import TERRAIN_TYPES, TerrainCfg, generate_terrain, make_patch  # noqa: E402
+from dhim.terrain import TERRAIN_LABELS, TERRAIN_TYPES, TerrainCfg, generate_terrain, make_patch  # noqa: E402
 from dhim.terrain.grid import patch_rng  # noqa: E402
 from dhim.utils.config import from_dict  # noqa: E402
-
-SHORT = {
-    "pure_flat": "pure flat",
-    "flat": "flat",
-    "perlin_flat": "perlin flat",
-    "smooth_slope": "smooth slope",
-    "rough_slope": "rough slope",
-    "perlin_slope": "perlin slope",
-    "discrete_obstacles": "obstacles",
-    "crater": "crater",
-    "perlin_crater": "perlin crater",
-}
-
 
 def load_cfg(preset: str | None) -> TerrainCfg:
     if preset is None:
@@ -82,7 +70,8 @@ def render(cfg: TerrainCfg, seed: int, out: Path, closeup_d: float) -> None:
     n, b = cfg.cells_per_patch, cfg.border_cells
 
     fig = plt.figure(figsize=(22, 14), dpi=110)
-    grid = fig.add_gridspec(3, 6, width_ratios=[1.9, 0.06, 0.12, 1, 1, 1], wspace=0.45, hspace=0.4)
+    close_rows = max(3, -(-len(TERRAIN_TYPES) // 3))  # three close-ups per row
+    grid = fig.add_gridspec(close_rows, 6, width_ratios=[1.9, 0.06, 0.12, 1, 1, 1], wspace=0.45, hspace=0.4)
     ax = fig.add_subplot(grid[:, 0])
     lo, hi = float(h.min()), float(h.max())
     shaded(ax, h, cell, lo, hi)
@@ -93,7 +82,7 @@ def render(cfg: TerrainCfg, seed: int, out: Path, closeup_d: float) -> None:
         [f"r{r} d={d:.2f}" for r, d in enumerate(terrain.row_difficulty)], fontsize=7, rotation=60, ha="right"
     )
     ax.set_yticks((b + (np.arange(cfg.num_cols) + 0.5) * n) * cell)
-    ax.set_yticklabels([f"c{c} {SHORT[TERRAIN_TYPES[t]]}" for c, t in enumerate(terrain.col_types)], fontsize=7)
+    ax.set_yticklabels([f"c{c} {TERRAIN_LABELS[TERRAIN_TYPES[t]]}" for c, t in enumerate(terrain.col_types)], fontsize=7)
     ax.set_xlabel("world x (m): rows = difficulty levels")
     ax.set_ylabel("world y: columns = terrain types")
     ax.set_title(
@@ -115,11 +104,11 @@ def render(cfg: TerrainCfg, seed: int, out: Path, closeup_d: float) -> None:
         span = max(phi - plo, 0.1)
         mid = 0.5 * (plo + phi)
         shaded(axk, patch, cell, mid - span / 2, mid + span / 2)
-        axk.set_title(f"{SHORT[name]}  d={closeup_d:.2f}\nheights {plo:+.3f}..{phi:+.3f} m", fontsize=9)
+        axk.set_title(f"{TERRAIN_LABELS[name]}  d={closeup_d:.2f}\nheights {plo:+.3f}..{phi:+.3f} m", fontsize=9)
         axk.tick_params(labelsize=7)
         axk.set_xlabel("x (m)", fontsize=7)
         axk.set_ylabel("y (m)", fontsize=7)
-    fig.suptitle("dhim lunar terrain: full grid (left) and the nine types (right)", fontsize=12)
+    fig.suptitle(f"dhim lunar terrain: full grid (left) and the {len(TERRAIN_TYPES)} types (right)", fontsize=12)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, bbox_inches="tight")
     plt.close(fig)
@@ -130,7 +119,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--out", type=Path, required=True, help="PNG file to write")
     ap.add_argument("--seed", type=int, default=None, help="terrain seed (default: the config's)")
     ap.add_argument("--preset", default=None, help="configs/terrain/NAME.yaml to render")
-    ap.add_argument("--closeup-d", type=float, default=0.8, help="difficulty of the nine close-ups")
+    ap.add_argument("--closeup-d", type=float, default=0.8, help="difficulty of the close-ups")
     args = ap.parse_args(argv)
     cfg = load_cfg(args.preset)
     seed = cfg.seed if args.seed is None else args.seed

@@ -245,7 +245,7 @@ def test_scripted_hops_are_counted_as_jumps_with_their_apex_and_landings():
 def test_curriculum_promotes_a_world_that_lands_and_survives_and_demotes_one_that_falls():
     env = make_env("sim2real=none", *FIXED, "task.episode_length_s=1.5", "task.spawn.air_fraction=1.0",
                    "task.commands.h_cmd_range_m=[0.5,0.5]", "terrain.num_rows=3", "terrain.num_cols=2",
-                   "terrain.proportions=[1,0,0,0,0,0,0,0,0]", "task.domain_rand.friction_enabled=false",
+                   "~terrain.proportions", "+terrain.proportions={pure_flat:1}", "task.domain_rand.friction_enabled=false",
                    num_envs=2, terrain="curriculum")
     cur = env.curriculum
     cur.levels[:] = 1

@@ -15,6 +15,7 @@ import torch
 
 from dhim import checkpoint as C
 from dhim.config import build_runner_cfg, compose
+from dhim.terrain.config import LEGACY_PROPORTIONS_ORDER as C_LEGACY
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMITTED = ROOT / "checkpoints" / "lunar_pronk_dual.pt"
@@ -39,7 +40,7 @@ def _idempotent(fn, cfg: dict) -> dict:
 
 def test_every_migration_is_registered_in_order():
     names = [f.__name__ for f in C.CONFIG_MIGRATIONS]
-    assert "migrate_estimator_one_copy" in names
+    assert "migrate_estimator_one_copy" in names and "migrate_terrain_proportions_by_name" in names
 
 
 # --- estimator config in two places -> one -------------------------------------------------------
@@ -93,6 +94,42 @@ def test_a_checkpoint_with_both_copies_still_loads_into_dhppo(tmp_path):
         assert torch.equal(v, other.actor.state_dict()[k]), k
 
 
+# --- terrain proportions: positional list -> shares by type name ---------------------------------
+OLD_LISTS = json.loads((ROOT / "tests" / "data" / "config_snapshot_a4aded8.json").read_text())["terrain"]
+
+
+@pytest.mark.parametrize("preset", ["curriculum", "mare_plains", "uneven_ground", "hilly", "crater", "plane"])
+def test_proportions_migration_gives_todays_preset(preset):
+    today = _run_config(f"terrain={preset}")
+    assert C.migrate_terrain_proportions_by_name(today) == today
+    old = copy.deepcopy(today)
+    old["terrain"] = copy.deepcopy(OLD_LISTS[preset])  # the preset as the old yaml had it
+    assert _idempotent(C.migrate_terrain_proportions_by_name, old) == today
+
+
+def test_proportions_migration_reads_the_frozen_old_order_and_refuses_a_wrong_length():
+    old = {"terrain": {"proportions": [0, 0, 0, 0, 0, 0, 1, 0, 2]}}
+    assert C.migrate_terrain_proportions_by_name(old)["terrain"]["proportions"] == {
+        "discrete_obstacles": 1, "perlin_crater": 2}
+    from dhim.utils.config import ConfigError
+
+    with pytest.raises(ConfigError, match=r"terrain\.proportions: a positional share list needs 9"):
+        C.migrate_terrain_proportions_by_name({"terrain": {"proportions": [1.0, 2.0]}})
+
+
+def test_a_policy_json_with_the_positional_list_still_builds_its_terrain():
+    import hashlib
+
+    from dhim.deploy.mujoco_runtime import terrain_cfg_for
+    from dhim.terrain import generate_terrain
+
+    cfg = terrain_cfg_for({"terrain": copy.deepcopy(OLD_LISTS["mare_plains"])}, None)
+    assert cfg.proportions == {"flat": 0.25, "perlin_flat": 0.75}
+    m = generate_terrain(cfg)
+    want = json.loads((ROOT / "tests" / "data" / "config_snapshot_a4aded8.json").read_text())
+    assert hashlib.sha256(m.heights_m.tobytes()).hexdigest() == want["terrain_gen"]["mare_plains"]["heights_sha256"]
+
+
 # --- the committed old-layout checkpoint ---------------------------------------------------------
 def test_the_committed_checkpoint_loads_acts_and_plans_as_before():
     from tensordict import TensorDict
@@ -100,8 +137,13 @@ def test_the_committed_checkpoint_loads_acts_and_plans_as_before():
     from dhim.eval.evaluate import EvalSpec, plan_evaluation
     from dhim.eval.policy import load_policy
 
+    raw = torch.load(COMMITTED, weights_only=False)["config"]
+    ck = C.load_checkpoint(str(COMMITTED))
+    if isinstance(raw["terrain"].get("proportions"), list):  # the old layout: migrated on load
+        assert ck["config"]["terrain"]["proportions"] == {
+            n: v for n, v in zip(C_LEGACY, raw["terrain"]["proportions"]) if v}
     pol = load_policy(str(COMMITTED), device="cpu", num_envs=2, terrain="plane")
-    plan = plan_evaluation(str(COMMITTED), EvalSpec())
+    plan = plan_evaluation(str(COMMITTED), EvalSpec())  # its own (curriculum) terrain, by name
     same_file = hashlib.sha256(COMMITTED.read_bytes()).hexdigest() == COMMITTED_SHA256
     if not same_file:
         pytest.skip("checkpoints/lunar_pronk_dual.pt was replaced: it loaded; the recorded outputs are the old one's")

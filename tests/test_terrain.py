@@ -34,6 +34,7 @@ from dhim.utils.config import ConfigError, from_dict
 
 REPO = Path(__file__).resolve().parents[1]
 CFG = TerrainCfg()
+EVERY_TYPE = {name: 1.0 for name in TERRAIN_TYPES}  # one column of each type
 N_PATCH = CFG.cells_per_patch  # 80 cells, 81 vertices
 HALF = N_PATCH // 2
 
@@ -149,7 +150,7 @@ def test_fbm_deterministic_in_seed():
 
 
 def test_terrain_deterministic_in_seed():
-    cfg = TerrainCfg(num_rows=2, num_cols=9, proportions=[1.0] * 9, border_m=1.0, seed=4)
+    cfg = TerrainCfg(num_rows=2, num_cols=9, proportions=EVERY_TYPE, border_m=1.0, seed=4)
     a = generate_terrain(cfg)
     b = generate_terrain(cfg, seed=4)
     np.testing.assert_array_equal(a.heights_m, b.heights_m)
@@ -327,7 +328,7 @@ def test_roughness_amplitude_is_the_half_range():
 
 # ------------------------------------------------------------------------------ grid
 
-SMALL = TerrainCfg(num_rows=4, num_cols=9, proportions=[1.0] * 9, border_m=2.0, seed=11)
+SMALL = TerrainCfg(num_rows=4, num_cols=9, proportions=EVERY_TYPE, border_m=2.0, seed=11)
 
 
 @pytest.fixture(scope="module")
@@ -375,13 +376,15 @@ def test_rows_monotone_in_difficulty(small_map):
 def test_column_shares_match_proportions():
     default = column_types(CFG.proportions, CFG.num_cols)
     counts = np.bincount(default, minlength=len(TERRAIN_TYPES))
-    np.testing.assert_array_equal(counts, np.asarray(CFG.proportions) * CFG.num_cols)
+    np.testing.assert_array_equal(counts, np.asarray(CFG.shares()) * CFG.num_cols)
+    assert counts.tolist() == [1, 2, 3, 2, 2, 3, 2, 2, 3]
     assert np.all(np.diff(default) >= 0)  # contiguous blocks in TERRAIN_TYPES order
     g = np.random.default_rng(12)
     for num_cols in (7, 13, 20, 31):
         p = g.uniform(0, 1, len(TERRAIN_TYPES)) * (g.uniform(0, 1, len(TERRAIN_TYPES)) > 0.3)
         p[0] += 0.01
-        types = column_types(p, num_cols)
+        # by name, the zero shares left out (a type left out gets no column)
+        types = column_types({n: v for n, v in zip(TERRAIN_TYPES, p) if v > 0}, num_cols)
         counts = np.bincount(types, minlength=len(TERRAIN_TYPES))
         assert counts.sum() == num_cols
         assert np.all(np.abs(counts - p / p.sum() * num_cols) < 1.0)
@@ -439,7 +442,7 @@ def test_validation_names_the_key():
     bad = {
         "kind": "stairs",
         "cell_size_m": 0.3,  # 8 m is not a multiple
-        "proportions": [1.0, 2.0],
+        "proportions": {"flat": -1.0},
         "difficulty_max": 1.5,
         "perlin_f0_per_patch": 50.0,  # top octave 100 periods per patch at 80 cells: aliased
         "slope_deg": [0.0, 80.0],
@@ -454,13 +457,66 @@ def test_validation_names_the_key():
         from_dict(TerrainCfg, {"slope": 0.4}, "terrain")
 
 
+def test_shares_are_keyed_by_type_name():
+    cfg = from_dict(TerrainCfg, {"proportions": {"crater": 3, "flat": 1}}, "terrain")
+    assert cfg.shares() == [0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 3.0, 0.0]  # missing = 0, registry order
+    m = generate_terrain(dataclasses.replace(cfg, num_rows=1, num_cols=4, border_m=1.0))
+    assert m.col_type_names() == ["flat", "crater", "crater", "crater"]
+    with pytest.raises(ConfigError, match=r"terrain\.proportions\.moon_dust: unknown terrain type 'moon_dust'"):
+        from_dict(TerrainCfg, {"proportions": {"flat": 1.0, "moon_dust": 1.0}}, "terrain")
+    with pytest.raises(ConfigError, match=r"terrain\.proportions: expected a mapping"):
+        from_dict(TerrainCfg, {"proportions": [1.0] * 9}, "terrain")  # the old positional layout
+    with pytest.raises(ConfigError, match=r"terrain\.proportions: shares must be .* not all 0"):
+        from_dict(TerrainCfg, {"proportions": {"flat": 0.0}}, "terrain")
+    with pytest.raises(ValueError, match="unknown terrain type 'moon_dust'"):
+        column_types({"moon_dust": 1.0}, 4)
+
+
+def test_the_type_list_and_labels_come_from_the_one_registry():
+    from dhim.terrain import SUBTERRAINS, TERRAIN_LABELS, subterrain
+
+    assert TERRAIN_TYPES == tuple(SUBTERRAINS) == (
+        "pure_flat", "flat", "perlin_flat", "smooth_slope", "rough_slope", "perlin_slope",
+        "discrete_obstacles", "crater", "perlin_crater")
+    assert TERRAIN_LABELS["discrete_obstacles"] == "Discrete Obstacles"
+    assert set(TERRAIN_LABELS) == set(TERRAIN_TYPES)
+    for name, t in SUBTERRAINS.items():  # the registered function is the type's generator
+        assert t.name == name and t.fn.__name__ == name
+    with pytest.raises(ValueError, match="registered twice"):
+        subterrain("again")(SUBTERRAINS["flat"].fn)
+
+
+def test_every_terrain_preset_generates_bit_identically_to_before():
+    """Same column types, same heights, same spawn origins as the positional-list layout
+    (hashes in tests/data/config_snapshot_a4aded8.json, taken before shares were keyed by name)."""
+    import hashlib
+    import json
+
+    from dhim.config import build_env_cfg, compose
+    from dhim.terrain.config import proportions_by_name
+    from dhim.utils.config import to_dict
+
+    old = json.loads((REPO / "tests" / "data" / "config_snapshot_a4aded8.json").read_text())
+    for name in PRESETS:
+        cfg = build_env_cfg(compose([f"terrain={name}", "device=cpu"]), num_envs=1).terrain
+        was = old["env_terrain"][name]
+        assert cfg.shares() == was["proportions"], name
+        assert to_dict(cfg) == dict(was, proportions=proportions_by_name(was["proportions"])), name
+        m = generate_terrain(cfg)
+        gen = old["terrain_gen"][name]
+        assert [int(t) for t in m.col_types] == gen["col_types"] and m.col_type_names() == gen["col_type_names"]
+        assert list(m.heights_m.shape) == gen["shape"]
+        assert hashlib.sha256(m.heights_m.tobytes()).hexdigest() == gen["heights_sha256"], name
+        assert hashlib.sha256(m.patch_origins.tobytes()).hexdigest() == gen["origins_sha256"], name
+
+
 PRESETS = ["curriculum", "plane", "mare_plains", "uneven_ground", "hilly", "crater"]
 
 
 def _load_yaml(name: str) -> dict:
-    from omegaconf import OmegaConf
+    from dhim.config import load_preset
 
-    return OmegaConf.to_container(OmegaConf.load(REPO / "configs" / "terrain" / f"{name}.yaml"))
+    return load_preset("terrain", name)
 
 
 def test_curriculum_yaml_is_the_default():

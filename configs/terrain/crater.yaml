@@ -6,4 +6,4 @@ num_rows: 4
 num_cols: 4
 difficulty_min: 0.7
 difficulty_max: 0.7
-proportions: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.5]
+proportions: {crater: 0.5, perlin_crater: 0.5}

@@ -7,9 +7,16 @@ num_cols: 20                # columns, along world y
 patch_size_m: 8.0
 cell_size_m: 0.1            # legged_gym resolution
 border_m: 10.0              # 4 m + 10 m = 20 s at 0.7 m/s from an edge patch's centre
-# shares of: pure_flat, flat, perlin_flat, smooth_slope, rough_slope, perlin_slope,
-#            discrete_obstacles, crater, perlin_crater   (20 columns -> 1,2,3,2,2,3,2,2,3)
-proportions: [0.05, 0.10, 0.15, 0.10, 0.10, 0.15, 0.10, 0.10, 0.15]
+proportions:                # share of the columns by terrain type (a type left out gets none)
+  pure_flat: 0.05           # 20 columns -> 1
+  flat: 0.10                # 2
+  perlin_flat: 0.15         # 3
+  smooth_slope: 0.10        # 2
+  rough_slope: 0.10         # 2
+  perlin_slope: 0.15        # 3
+  discrete_obstacles: 0.10  # 2
+  crater: 0.10              # 2
+  perlin_crater: 0.15       # 3
 difficulty_min: 0.0
 difficulty_max: 1.0
 seed: 0

@@ -5,4 +5,4 @@ num_rows: 4
 num_cols: 4
 difficulty_min: 0.5
 difficulty_max: 0.5
-proportions: [0.0, 0.0, 0.0, 0.25, 0.25, 0.5, 0.0, 0.0, 0.0]
+proportions: {smooth_slope: 0.25, rough_slope: 0.25, perlin_slope: 0.5}

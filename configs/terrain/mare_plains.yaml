@@ -7,4 +7,4 @@ num_rows: 4
 num_cols: 4
 difficulty_min: 0.3
 difficulty_max: 0.3
-proportions: [0.0, 0.25, 0.75, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+proportions: {flat: 0.25, perlin_flat: 0.75}

@@ -6,4 +6,4 @@ num_rows: 4
 num_cols: 4
 difficulty_min: 0.7
 difficulty_max: 0.7
-proportions: [0.0, 0.25, 0.5, 0.0, 0.0, 0.0, 0.25, 0.0, 0.0]
+proportions: {flat: 0.25, perlin_flat: 0.5, discrete_obstacles: 0.25}

@@ -34,15 +34,19 @@ from dhim.sim.model import TERRAIN_GEOM, TERRAIN_GROUP
 
 def terrain_cfg_for(spec: dict, preset: str | None):
     """TerrainCfg of a preset (configs/terrain/<preset>.yaml, dhim.config.terrain_preset), or
-    the policy's training terrain."""
-    from dhim.terrain.config import TerrainCfg
+    the policy's training terrain (a policy.json written before shares were keyed by type name
+    has the positional list: read in its order)."""
+    from dhim.terrain.config import TerrainCfg, proportions_by_name
     from dhim.utils.config import from_dict
 
     if preset is not None:
         from dhim.config import terrain_preset
 
         return terrain_preset(preset)
-    return from_dict(TerrainCfg, spec["terrain"], "terrain")
+    data = dict(spec["terrain"])
+    if "proportions" in data:
+        data["proportions"] = proportions_by_name(data["proportions"], "terrain.proportions")
+    return from_dict(TerrainCfg, data, "terrain")
 
 
 def sim_cfg_for(spec: dict):

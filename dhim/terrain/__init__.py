@@ -1,18 +1,23 @@
 """Procedural lunar terrain: numpy heights (noise, nine sub-terrains, grid) + torch curriculum.
 
+The terrain types are the registry ``SUBTERRAINS`` (dhim/terrain/subterrains.py); everything
+that lists types (``TERRAIN_TYPES``, ``TERRAIN_LABELS``, the names ``proportions`` takes) is
+derived from it.
+
 Knows heights, not MuJoCo: dhim/sim turns ``TerrainMap.heights_m`` into a heightfield.
 ``TerrainCurriculum`` (torch) is imported lazily so that the numpy side imports without torch.
 """
 
-from dhim.terrain.config import TERRAIN_KINDS, TERRAIN_TYPES, CurriculumCfg, TerrainCfg, TerrainMap
+from dhim.terrain.config import TERRAIN_KINDS, TERRAIN_LABELS, TERRAIN_TYPES, CurriculumCfg, TerrainCfg, TerrainMap
 from dhim.terrain.grid import column_types, generate_terrain, height_at, row_difficulties
 from dhim.terrain.noise import fbm_2d, fbm_octaves, perlin_2d, perlin_field
-from dhim.terrain.subterrains import SUBTERRAINS, crater_profile, make_patch
+from dhim.terrain.subterrains import SUBTERRAINS, crater_profile, make_patch, subterrain
 
 __all__ = [
-    "TERRAIN_KINDS",
-    "TERRAIN_TYPES",
     "SUBTERRAINS",
+    "TERRAIN_KINDS",
+    "TERRAIN_LABELS",
+    "TERRAIN_TYPES",
     "CurriculumCfg",
     "TerrainCfg",
     "TerrainCurriculum",
@@ -27,6 +32,7 @@ __all__ = [
     "perlin_2d",
     "perlin_field",
     "row_difficulties",
+    "subterrain",
 ]
 
 

@@ -27,13 +27,22 @@ Why these defaults (A1, 12.45 kg, hip spacing 0.37 m x 0.27 m, nominal standing 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from dhim.terrain.subterrains import SUBTERRAINS
 from dhim.utils.config import ConfigError
 
-TERRAIN_TYPES: tuple[str, ...] = (
+#: the terrain types, from the one registry (dhim/terrain/subterrains.py), in its order
+TERRAIN_TYPES: tuple[str, ...] = tuple(SUBTERRAINS)
+#: type name -> label (renders, tables)
+TERRAIN_LABELS: dict[str, str] = {name: t.label for name, t in SUBTERRAINS.items()}
+
+#: The order of the positional ``proportions`` list of configs written before shares were keyed
+#: by type name. Frozen: it is what those nine numbers meant, whatever the registry holds now.
+LEGACY_PROPORTIONS_ORDER: tuple[str, ...] = (
     "pure_flat",
     "flat",
     "perlin_flat",
@@ -44,6 +53,17 @@ TERRAIN_TYPES: tuple[str, ...] = (
     "crater",
     "perlin_crater",
 )
+
+
+def proportions_by_name(shares: Sequence[float] | Mapping[str, float], path: str = "proportions") -> dict[str, float]:
+    """A positional nine-entry share list (the old layout, in LEGACY_PROPORTIONS_ORDER) as the
+    mapping type name -> share, zero shares left out; a mapping passes through as a dict."""
+    if isinstance(shares, Mapping):
+        return dict(shares)
+    if len(shares) != len(LEGACY_PROPORTIONS_ORDER):
+        raise ConfigError(f"{path}: a positional share list needs {len(LEGACY_PROPORTIONS_ORDER)} entries "
+                          f"(order {list(LEGACY_PROPORTIONS_ORDER)}), got {len(shares)}")
+    return {name: v for name, v in zip(LEGACY_PROPORTIONS_ORDER, shares) if v != 0}
 
 TERRAIN_KINDS: tuple[str, ...] = ("plane", "curriculum", "random")
 
@@ -106,12 +126,23 @@ class TerrainCfg:
     patch_size_m: float = 8.0
     cell_size_m: float = 0.1  # heightfield vertex spacing (see module docstring)
     border_m: float = 10.0  # flat ring around the grid (see module docstring)
-    # Shares of the columns, in the order of TERRAIN_TYPES (normalised): 20 columns ->
-    # 1 pure flat, 2 flat, 3 perlin flat, 2 smooth, 2 rough, 3 perlin slope, 2 obstacles,
-    # 2 crater, 3 perlin crater. The Perlin types get the most columns: the fBm field is the
-    # paper's model of the lunar surface texture.
-    proportions: list[float] = field(
-        default_factory=lambda: [0.05, 0.10, 0.15, 0.10, 0.10, 0.15, 0.10, 0.10, 0.15]
+    # Share of the columns of each type, by type name (normalised; a type left out gets none):
+    # 20 columns -> 1 pure flat, 2 flat, 3 perlin flat, 2 smooth, 2 rough, 3 perlin slope,
+    # 2 obstacles, 2 crater, 3 perlin crater. The Perlin types get the most columns: the fBm
+    # field is the paper's model of the lunar surface texture. (configs/terrain/curriculum.yaml
+    # holds the same; tests check that they agree.)
+    proportions: dict[str, float] = field(
+        default_factory=lambda: {
+            "pure_flat": 0.05,
+            "flat": 0.10,
+            "perlin_flat": 0.15,
+            "smooth_slope": 0.10,
+            "rough_slope": 0.10,
+            "perlin_slope": 0.15,
+            "discrete_obstacles": 0.10,
+            "crater": 0.10,
+            "perlin_crater": 0.15,
+        }
     )
     difficulty_min: float = 0.0  # d of row 0
     difficulty_max: float = 1.0  # d of the last row (a single row gets difficulty_max)
@@ -167,6 +198,10 @@ class TerrainCfg:
 
     curriculum: CurriculumCfg = field(default_factory=CurriculumCfg)
 
+    def shares(self) -> list[float]:
+        """The share of every type of TERRAIN_TYPES, in that order (0 for a type left out)."""
+        return [float(self.proportions.get(name, 0.0)) for name in TERRAIN_TYPES]
+
     @property
     def cells_per_patch(self) -> int:
         return int(round(self.patch_size_m / self.cell_size_m))
@@ -195,13 +230,20 @@ class TerrainCfg:
             f"{self.border_m} must be >= 0 and a multiple of cell_size_m {self.cell_size_m}",
         )
         _require(
-            len(self.proportions) == len(TERRAIN_TYPES),
+            isinstance(self.proportions, Mapping),
             p,
             "proportions",
-            f"needs {len(TERRAIN_TYPES)} shares (order {list(TERRAIN_TYPES)}), got {len(self.proportions)}",
+            f"must map terrain type names to shares (types: {', '.join(TERRAIN_TYPES)}), got {self.proportions!r}",
         )
+        for name in self.proportions:
+            _require(
+                name in SUBTERRAINS,
+                p,
+                f"proportions.{name}",
+                f"unknown terrain type {name!r} (types: {', '.join(TERRAIN_TYPES)})",
+            )
         _require(
-            all(v >= 0.0 and math.isfinite(v) for v in self.proportions) and sum(self.proportions) > 0.0,
+            all(v >= 0.0 and math.isfinite(v) for v in self.proportions.values()) and sum(self.shares()) > 0.0,
             p,
             "proportions",
             f"shares must be finite, >= 0 and not all 0, got {self.proportions}",

@@ -2,7 +2,8 @@
 
 Rows (along world x) are difficulty levels, row r at ``d_r = lerp(difficulty_min,
 difficulty_max, r / (num_rows - 1))``; columns (along world y) are terrain types in fixed
-proportions, in contiguous blocks in the order of TERRAIN_TYPES (as legged_gym). A flat
+proportions (shares by type name), in contiguous blocks in the order of TERRAIN_TYPES (the
+registry's, dhim/terrain/subterrains.py; as legged_gym). A flat
 border of ``border_m`` surrounds the grid. Every patch draws from its own generator, seeded
 by (seed, row, col), so the terrain is a deterministic function of (cfg, seed).
 
@@ -13,6 +14,8 @@ a grid of spawn points at z = 0.
 """
 
 from __future__ import annotations
+
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -39,13 +42,17 @@ def row_difficulties(cfg: TerrainCfg) -> np.ndarray:
     return cfg.difficulty_min + (cfg.difficulty_max - cfg.difficulty_min) * t
 
 
-def column_types(proportions: list[float] | np.ndarray, num_cols: int) -> np.ndarray:
-    """Type index of each column: shares normalised, counts by largest remainder (so each
-    count is within one column of ``share * num_cols``, exact when that is an integer),
-    laid out in contiguous blocks in TERRAIN_TYPES order."""
-    p = np.asarray(proportions, dtype=np.float64)
-    if p.shape != (len(TERRAIN_TYPES),) or (p < 0).any() or p.sum() <= 0:
-        raise ValueError(f"proportions must be {len(TERRAIN_TYPES)} non-negative shares, got {proportions}")
+def column_types(proportions: Mapping[str, float], num_cols: int) -> np.ndarray:
+    """Type index of each column (into TERRAIN_TYPES) from the shares by type name (a type
+    left out gets none): shares normalised, counts by largest remainder (so each count is
+    within one column of ``share * num_cols``, exact when that is an integer), laid out in
+    contiguous blocks in TERRAIN_TYPES order."""
+    unknown = [k for k in proportions if k not in TERRAIN_TYPES]
+    if unknown:
+        raise ValueError(f"unknown terrain type {unknown[0]!r} in proportions (types: {list(TERRAIN_TYPES)})")
+    p = np.asarray([float(proportions.get(name, 0.0)) for name in TERRAIN_TYPES], dtype=np.float64)
+    if (p < 0).any() or p.sum() <= 0:
+        raise ValueError(f"proportions must be non-negative shares, not all 0, got {dict(proportions)}")
     quota = p / p.sum() * num_cols
     counts = np.floor(quota + 1e-9).astype(np.int64)
     remainder = quota - counts

@@ -1,4 +1,9 @@
-"""The nine sub-terrain types: each ``fn(d, rng, cfg) -> heights`` of one square patch.
+"""The nine sub-terrain types: each ``fn(d, rng, cfg) -> heights`` of one square patch, and
+their registry ``SUBTERRAINS`` — the one list of terrain types: ``TERRAIN_TYPES`` (their order:
+the column blocks of the grid, the tie-break of the column counts), the names that
+``proportions`` and ``--types`` accept and the labels of the renders all come from it. A new
+type is one function here under ``@subterrain("Label")`` (plus its share in
+configs/terrain/curriculum.yaml and its test).
 
 A patch is ``cfg.patch_size_m`` on a side, sampled at its vertices: shape (n + 1, n + 1) with
 n = patch_size_m / cell_size_m, sample (i, j) at patch-local (i * cell, j * cell) metres,
@@ -20,13 +25,42 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dhim.terrain.config import TERRAIN_TYPES, TerrainCfg
 from dhim.terrain.noise import fbm_2d
 
-SubTerrainFn = Callable[[float, np.random.Generator, TerrainCfg], np.ndarray]
+if TYPE_CHECKING:  # dhim.terrain.config imports this registry
+    from dhim.terrain.config import TerrainCfg
+
+SubTerrainFn = Callable[[float, np.random.Generator, "TerrainCfg"], np.ndarray]
+
+
+@dataclass(frozen=True)
+class SubTerrain:
+    """One registered terrain type: its generator and the label renders and tables show."""
+
+    name: str
+    label: str
+    fn: SubTerrainFn
+
+
+#: name -> SubTerrain, in registration (= definition) order: the order of TERRAIN_TYPES
+SUBTERRAINS: dict[str, SubTerrain] = {}
+
+
+def subterrain(label: str) -> Callable[[SubTerrainFn], SubTerrainFn]:
+    """Register the decorated ``fn(d, rng, cfg) -> heights`` as terrain type ``fn.__name__``."""
+
+    def register(fn: SubTerrainFn) -> SubTerrainFn:
+        if fn.__name__ in SUBTERRAINS:
+            raise ValueError(f"terrain type {fn.__name__!r} is registered twice")
+        SUBTERRAINS[fn.__name__] = SubTerrain(fn.__name__, label, fn)
+        return fn
+
+    return register
 
 
 def lerp(pair: tuple[float, float] | list[float], d: float) -> float:
@@ -156,36 +190,42 @@ def crater_params(d: float, cfg: TerrainCfg) -> dict[str, float]:
     )
 
 
-# --------------------------------------------------------------------------- the nine types
+# --------------------------------------------------------------------------- the nine types (registered in this order)
 
 
+@subterrain("Pure Flat")
 def pure_flat(d: float, rng: np.random.Generator, cfg: TerrainCfg) -> np.ndarray:
     """Exactly level ground at 0, at every d (the control case)."""
     n = cfg.cells_per_patch
     return np.zeros((n + 1, n + 1))
 
 
+@subterrain("Flat")
 def flat(d: float, rng: np.random.Generator, cfg: TerrainCfg) -> np.ndarray:
     """Level ground with uniform random roughness of half-range ``roughness_m(d)`` (legged_gym)."""
     return uniform_roughness(lerp(cfg.roughness_m, d), rng, cfg) * edge_window(cfg)
 
 
+@subterrain("Perlin Flat")
 def perlin_flat(d: float, rng: np.random.Generator, cfg: TerrainCfg) -> np.ndarray:
     """Level ground with the fBm lunar texture, octave-0 amplitude ``perlin_z_scale_m(d)``."""
     return fbm_patch(d, rng, cfg) * edge_window(cfg)
 
 
+@subterrain("Smooth Slope")
 def smooth_slope(d: float, rng: np.random.Generator, cfg: TerrainCfg) -> np.ndarray:
     """Pyramid (or pit) of inclination ``slope_deg(d)``; planar faces, no roughness."""
     return pyramid(d, rng, cfg)
 
 
+@subterrain("Rough Slope")
 def rough_slope(d: float, rng: np.random.Generator, cfg: TerrainCfg) -> np.ndarray:
     """Smooth Slope plus the uniform roughness of Flat (legged_gym's rough slope)."""
     base = pyramid(d, rng, cfg)
     return base + uniform_roughness(lerp(cfg.roughness_m, d), rng, cfg) * edge_window(cfg)
 
 
+@subterrain("Perlin Slope")
 def perlin_slope(d: float, rng: np.random.Generator, cfg: TerrainCfg) -> np.ndarray:
     """Smooth Slope plus the fBm texture of Perlin Flat."""
     base = pyramid(d, rng, cfg)
@@ -225,6 +265,7 @@ def obstacle_blocks(d: float, rng: np.random.Generator, cfg: TerrainCfg) -> np.n
     return np.asarray(blocks, dtype=np.float64).reshape(-1, 5)
 
 
+@subterrain("Discrete Obstacles")
 def discrete_obstacles(
     d: float, rng: np.random.Generator, cfg: TerrainCfg, return_blocks: bool = False
 ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
@@ -241,6 +282,7 @@ def discrete_obstacles(
     return (heights, blocks) if return_blocks else heights
 
 
+@subterrain("Crater")
 def crater(d: float, rng: np.random.Generator, cfg: TerrainCfg) -> np.ndarray:
     """An impact crater centred on the patch: :func:`crater_profile` with depth, rim height and
     curvature coefficient growing with d. Its centre (the spawn point) is its lowest point.
@@ -248,29 +290,16 @@ def crater(d: float, rng: np.random.Generator, cfg: TerrainCfg) -> np.ndarray:
     return crater_profile(centre_distance(cfg), **crater_params(d, cfg)) * edge_window(cfg)
 
 
+@subterrain("Perlin Crater")
 def perlin_crater(d: float, rng: np.random.Generator, cfg: TerrainCfg) -> np.ndarray:
     """Crater plus the fBm texture of Perlin Flat."""
     return crater(d, rng, cfg) + fbm_patch(d, rng, cfg) * edge_window(cfg)
 
 
-SUBTERRAINS: dict[str, SubTerrainFn] = {
-    "pure_flat": pure_flat,
-    "flat": flat,
-    "perlin_flat": perlin_flat,
-    "smooth_slope": smooth_slope,
-    "rough_slope": rough_slope,
-    "perlin_slope": perlin_slope,
-    "discrete_obstacles": discrete_obstacles,
-    "crater": crater,
-    "perlin_crater": perlin_crater,
-}
-assert tuple(SUBTERRAINS) == TERRAIN_TYPES
-
-
 def make_patch(type_name: str, d: float, rng: np.random.Generator, cfg: TerrainCfg) -> np.ndarray:
-    """One patch of type ``type_name`` (a name in TERRAIN_TYPES) at difficulty d: vertex
+    """One patch of type ``type_name`` (a name in SUBTERRAINS) at difficulty d: vertex
     heights (n + 1, n + 1), float64 metres, boundary ring at exactly 0."""
-    fn = SUBTERRAINS.get(type_name)
-    if fn is None:
-        raise ValueError(f"unknown terrain type {type_name!r}; known: {list(TERRAIN_TYPES)}")
-    return fn(float(d), rng, cfg)
+    t = SUBTERRAINS.get(type_name)
+    if t is None:
+        raise ValueError(f"unknown terrain type {type_name!r}; known: {list(SUBTERRAINS)}")
+    return t.fn(float(d), rng, cfg)
