@@ -19,21 +19,15 @@ import sys
 import time
 from pathlib import Path
 
-import yaml
 
+def _parse_set(p: argparse.ArgumentParser, items: list[str]) -> dict:
+    """``--set key.path=value ...`` as a nested dict (dhim.utils.config.parse_overrides)."""
+    from dhim.utils.config import ConfigError, parse_overrides
 
-def _parse_set(items: list[str]) -> dict:
-    out: dict = {}
-    for it in items:
-        if "=" not in it:
-            raise ValueError(f"--set expects key.path=value, got {it!r}")
-        k, v = it.split("=", 1)
-        d = out
-        parts = k.split(".")
-        for p in parts[:-1]:
-            d = d.setdefault(p, {})
-        d[parts[-1]] = yaml.safe_load(v)
-    return out
+    try:
+        return parse_overrides(items)
+    except ConfigError as e:
+        p.error(f"--set: {e}")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -72,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
         from dhim.matrix.scene import MatrixScene
         from dhim.sim.simulator import resolve_device
 
-        mc = _load(args.config, _parse_set(args.set))
+        mc = _load(args.config, _parse_set(p, args.set))
         rows = tension_demo(mc, duration_s=args.duration or 8.0, device=resolve_device(args.device))
         md = format_demo(rows, MatrixScene(mc).describe())
         print(md)
@@ -90,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from dhim.matrix.config import load_matrix_cfg
 
-    over = _parse_set(args.set)
+    over = _parse_set(p, args.set)
     proto = over.setdefault("protocol", {})
     for key, val in (("trials", args.trials), ("speeds_mps", args.speeds), ("scenes", args.scenes),
                      ("table2_scene", args.table2_scene), ("duration_s", args.duration), ("h_cmd_m", args.h_cmd),

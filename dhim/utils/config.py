@@ -122,14 +122,16 @@ def to_dict(obj: Any) -> Any:
 
 
 def parse_overrides(items: list[str] | None) -> dict[str, Any]:
-    """``["cone=pyramidal", "iterations=15", "terrain_collision_classes=[foot,trunk]"]`` -> a dict,
-    values parsed as YAML (numbers, booleans, null, lists); for scripts' ``key=value`` options."""
-    import yaml
+    """``["cone=pyramidal", "iterations=15", "terrain_collision_classes=[foot,trunk]",
+    "protocol.start_rows=[0,1]"]`` -> a nested plain dict: the one override syntax of dhim's
+    non-Hydra options (``bench.py --sim``, ``compare_physics.py --a/--b``, ``matrix_eval.py
+    --set``), a dotlist read by ``OmegaConf.from_dotlist`` (dotted keys nest, values parsed as
+    YAML: numbers, booleans, null, lists), the same ``key=value`` form as Hydra's command line.
+    An item without ``key=`` raises ConfigError naming it."""
+    from omegaconf import OmegaConf
 
-    out: dict[str, Any] = {}
-    for kv in items or []:
-        if "=" not in kv:
+    items = list(items or [])
+    for kv in items:
+        if "=" not in kv or not kv.split("=", 1)[0].strip():
             raise ConfigError(f"expected key=value, got {kv!r}")
-        k, v = kv.split("=", 1)
-        out[k] = yaml.safe_load(v) if v else ""
-    return out
+    return OmegaConf.to_container(OmegaConf.from_dotlist(items), resolve=False)
