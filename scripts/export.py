@@ -1,43 +1,11 @@
-"""Export a checkpoint for deployment: one self-contained ONNX file + policy.json beside it.
+"""Export a checkpoint: policy.onnx + policy.json (dhim-export; --help).
 
-  python scripts/export.py --checkpoint runs/<run>[/model_1500.pt] [--out policy.onnx]
-
-policy.onnx: inputs obs (B, 45), short_hist (B, 270), long_hist (B, 675); outputs actions
-(B, 12) and estimates (B, 4: v_x, v_y, v_z, h) — or obs -> actions for estimator=none.
-policy.json: joint order, nominal pose, action scale/clip, PD gains, torque limit, observation
-layout/scales/clip, noise (off at deploy), histories, rates, gravity, commands, episode rules,
-physics settings and terrain (README, "Sim-to-sim and deployment").
+A thin wrapper: the command lives in dhim.cli.export (the package is installed editable).
 """
 
-from __future__ import annotations
-
-import argparse
 import sys
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--checkpoint", required=True, help="a run dir (its latest model_*.pt) or a model_*.pt")
-    p.add_argument("--out", default="policy.onnx", help="ONNX file to write; the JSON goes beside it (.json)")
-    args = p.parse_args(argv)
-    if not Path(args.checkpoint).exists():
-        p.error(f"checkpoint not found: {args.checkpoint}")
-    if not args.out.endswith(".onnx"):
-        p.error(f"--out must end in .onnx, got {args.out}")
-
-    from dhim.deploy.spec import export_policy
-
-    try:
-        onnx_path, json_path = export_policy(args.checkpoint, args.out)
-    except (FileNotFoundError, ValueError) as e:
-        print(f"[export] error: {e}", file=sys.stderr)
-        return 2
-    print(f"[export] wrote {onnx_path} ({onnx_path.stat().st_size / 1e6:.2f} MB) and {json_path}")
-    return 0
-
+from dhim.cli.export import main
 
 if __name__ == "__main__":
     sys.exit(main())

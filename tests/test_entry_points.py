@@ -1,10 +1,67 @@
-"""The one ``key=value`` override syntax of the non-Hydra options."""
+"""The commands: every ``[project.scripts]`` entry point is a ``main`` inside the dhim package,
+every scripts/<name>.py is a thin wrapper calling that same ``main`` (no sys.path edits), each
+command answers --help, and the one ``key=value`` override syntax of the non-Hydra options."""
 
 from __future__ import annotations
+
+import ast
+import contextlib
+import importlib
+import io
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
 
 import pytest
 
 from dhim.utils.config import ConfigError, parse_overrides
+
+ROOT = Path(__file__).resolve().parents[1]
+ENTRY_POINTS: dict[str, str] = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
+
+
+def _target(spec: str):
+    mod, _, fn = spec.partition(":")
+    return importlib.import_module(mod), fn
+
+
+def _wrapper_import(path: Path) -> str:
+    """'module:main' that scripts/<name>.py imports and calls."""
+    tree = ast.parse(path.read_text())
+    found = [f"{n.module}:{a.name}" for n in tree.body if isinstance(n, ast.ImportFrom) for a in n.names]
+    return next(f for f in found if f.endswith(":main"))
+
+
+def test_every_script_is_a_thin_wrapper_around_its_entry_point():
+    scripts = sorted(ROOT.glob("scripts/*.py"))
+    assert {f"dhim-{p.stem.replace('_', '-')}" for p in scripts} == set(ENTRY_POINTS)
+    for p in scripts:
+        spec = ENTRY_POINTS[f"dhim-{p.stem.replace('_', '-')}"]
+        assert spec.startswith("dhim.") and _wrapper_import(p) == spec, p.name
+        text = p.read_text()
+        assert "sys.path" not in text, p.name
+        assert len(text.splitlines()) < 20, f"{p.name} is more than a wrapper"
+        mod, fn = _target(spec)
+        assert callable(getattr(mod, fn)), spec
+
+
+@pytest.mark.parametrize("name", sorted(n for n in ENTRY_POINTS if n != "dhim-train"))
+def test_each_command_answers_help(name):
+    mod, fn = _target(ENTRY_POINTS[name])
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out), pytest.raises(SystemExit) as e:
+        getattr(mod, fn)(["--help"])
+    assert e.value.code == 0 and "usage:" in out.getvalue()
+
+
+def test_the_train_command_runs_as_script_and_module_main():
+    """dhim-train is a Hydra app: --cfg job prints the composed config without training."""
+    code = "import sys; from dhim.cli.train import main; sys.argv = ['dhim-train', '--cfg', 'job', 'sim2real=pd']; main()"
+    for argv in ([sys.executable, "-c", code], [sys.executable, "scripts/train.py", "--cfg", "job", "sim2real=pd"]):
+        r = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True, timeout=120, check=False)
+        assert r.returncode == 0, r.stderr[-2000:]
+        assert "name: pd" in r.stdout and "variant: dual" in r.stdout
 
 
 def test_overrides_are_one_dotlist_syntax():
