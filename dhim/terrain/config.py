@@ -237,7 +237,7 @@ class TerrainCfg:
         )
         for name in self.proportions:
             _require(
-                name in SUBTERRAINS,
+                name in TERRAIN_TYPES,
                 p,
                 f"proportions.{name}",
                 f"unknown terrain type {name!r} (types: {', '.join(TERRAIN_TYPES)})",
