@@ -132,3 +132,42 @@ def migrate_reward_scales(cfg: dict) -> dict:
 
 CONFIG_MIGRATIONS.append(migrate_reward_scales)
 # ================================================================ end migration: reward scales
+
+# ==================================================================================================
+# Issue 17 ("one place for each thing", branch refac-cfg): config-key migrations.
+# Each is idempotent (today's layout passes through unchanged) and returns a new dict.
+# ==================================================================================================
+
+
+def migrate_estimator_one_copy(cfg: dict) -> dict:
+    """The estimator config has one place, ``actor.estimator`` (DHPPO reads it from the actor):
+    drop the algorithm's copy — ``algo.algorithm.estimator`` in a run config, ``algorithm.estimator``
+    in a runner dict saved as a bare DHPPO's ``config``. DHPPO refused the two copies to differ,
+    so the actor's (or, in a run config, the ``estimator`` group) holds everything that is lost."""
+    import copy
+
+    out = copy.deepcopy(cfg)
+    for runner in (out.get("algo"), out):
+        if isinstance(runner, dict) and isinstance(runner.get("algorithm"), dict):
+            runner["algorithm"].pop("estimator", None)
+    return out
+
+
+def migrate_terrain_proportions_by_name(cfg: dict) -> dict:
+    """``terrain.proportions`` as the mapping type name -> share (zero shares left out) instead
+    of the positional nine-entry list, read in the order that list had
+    (dhim.terrain.config.LEGACY_PROPORTIONS_ORDER, frozen: not today's registry)."""
+    import copy
+
+    from dhim.terrain.config import proportions_by_name
+
+    out = copy.deepcopy(cfg)
+    terrain = out.get("terrain")
+    if isinstance(terrain, dict) and isinstance(terrain.get("proportions"), (list, tuple)):
+        terrain["proportions"] = proportions_by_name(terrain["proportions"], "terrain.proportions")
+    return out
+
+
+CONFIG_MIGRATIONS.append(migrate_estimator_one_copy)
+CONFIG_MIGRATIONS.append(migrate_terrain_proportions_by_name)
+# ========================================================================= end of issue-17 migrations

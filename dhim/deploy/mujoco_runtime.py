@@ -33,22 +33,19 @@ from dhim.sim.model import TERRAIN_GEOM, TERRAIN_GROUP
 
 
 def terrain_cfg_for(spec: dict, preset: str | None):
-    """TerrainCfg of a preset (configs/terrain/<preset>.yaml), or the policy's training terrain."""
-    from dhim.terrain.config import TerrainCfg
+    """TerrainCfg of a preset (configs/terrain/<preset>.yaml, dhim.config.terrain_preset), or
+    the policy's training terrain (a policy.json written before shares were keyed by type name
+    has the positional list: read in its order)."""
+    from dhim.terrain.config import TerrainCfg, proportions_by_name
     from dhim.utils.config import from_dict
 
-    if preset is None:
-        data = spec["terrain"]
-    else:
-        import yaml
+    if preset is not None:
+        from dhim.config import terrain_preset
 
-        from dhim.sim.model import REPO_ROOT
-
-        p = REPO_ROOT / "configs" / "terrain" / f"{preset}.yaml"
-        if not p.is_file():
-            options = sorted(q.stem for q in p.parent.glob("*.yaml"))
-            raise ValueError(f"unknown terrain {preset!r} (options: {', '.join(options)})")
-        data = yaml.safe_load(p.read_text()) or {}
+        return terrain_preset(preset)
+    data = dict(spec["terrain"])
+    if "proportions" in data:
+        data["proportions"] = proportions_by_name(data["proportions"], "terrain.proportions")
     return from_dict(TerrainCfg, data, "terrain")
 
 

@@ -1,10 +1,10 @@
 """Configuration of the Dual-Horizon Hybrid Internal Model (SPEC §5, paper Sec. II-B).
 
 One ``EstimatorCfg`` describes both the networks (read by the actor model that owns them) and
-their training (read by :class:`dhim.algo.ppo.DHPPO`). The train script copies the chosen
-``configs/estimator/<variant>.yaml`` into ``actor.estimator`` and ``algorithm.estimator`` of the
-rsl-rl runner dict (see :func:`dhim.algo.apply_estimator_cfg`); both are built with
-``from_dict(EstimatorCfg, d)`` and must agree.
+their training (read by :class:`dhim.algo.ppo.DHPPO`, from the actor). The train script puts the
+chosen ``configs/estimator/<variant>.yaml`` into ``actor.estimator`` of the rsl-rl runner dict
+(see :func:`dhim.algo.apply_estimator_cfg`), its one place. Its history lengths ``short_len`` /
+``long_len`` are interpolated from the env's ``task.obs`` in the YAML, so they cannot disagree.
 
 Defaults that the paper leaves open, and why:
 
@@ -39,14 +39,17 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+from dhim.envs.obs_layout import OBS_DIM, obs_slice
 from dhim.utils.config import ConfigError
 
 #: Order of the explicit estimates everywhere in dhim (estimator output, ``est_target``, logs).
 ESTIMATE_NAMES: tuple[str, ...] = ("vx", "vy", "vz", "h")
 
 #: The features of a frame kept by ``long_input: reduced``: o_t[3:21] = base angular velocity
-#: (3), projected gravity (3), joint positions (12) — 18 per frame, 15 × 18 = 270 inputs.
-REDUCED_FRAME_SLICE: tuple[int, int] = (3, 21)
+#: (3), projected gravity (3), joint positions (12) — 18 per frame, 15 × 18 = 270 inputs
+#: (from the table of o_t, dhim.envs.obs_layout).
+_REDUCED = obs_slice("ang_vel", "joint_pos")
+REDUCED_FRAME_SLICE: tuple[int, int] = (_REDUCED.start, _REDUCED.stop)
 
 VARIANTS = ("dual", "short_only", "long_only", "none")
 
@@ -61,7 +64,7 @@ class EstimatorCfg:
     plain PPO, the actor is rsl-rl's ``MLPModel`` and nothing below is used."""
 
     # --- inputs -----------------------------------------------------------------------------
-    obs_dim: int = 45
+    obs_dim: int = OBS_DIM
     """Size of one frame o_t."""
     short_len: int = 6
     """Frames in H_s = o_{t-5..t}."""
