@@ -24,6 +24,8 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=400)
     p.add_argument("--device", default="cpu")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--set", nargs="*", default=[], help="config overrides on the checkpoint's config, e.g. "
+                   "task.sim.cone=elliptic task.sim.impratio=100 (the Menagerie contact settings)")
     args = p.parse_args()
 
     from dhim.checkpoint import find_checkpoint, load_checkpoint
@@ -35,6 +37,9 @@ def main() -> None:
     ck = load_checkpoint(path)
     cfg = OmegaConf.create(ck["config"])
     cfg.device, cfg.num_envs, cfg.seed = args.device, args.num_envs, args.seed
+    for kv in args.set:
+        k, v = kv.split("=", 1)
+        OmegaConf.update(cfg, k, OmegaConf.create({"v": v} if not v else f"v: {v}").v, merge=False)
     env = LunarPronkEnv(build_env_cfg(cfg, num_envs=args.num_envs), device=args.device)
     runner = make_runner(cfg, env, log_dir=None, device=args.device)
     runner.load(path)
@@ -43,7 +48,7 @@ def main() -> None:
 
     names = list(env.reward_names)
     vals = {k: [] for k in names}
-    total, masked, vz, bad_l, speed = [], [], [], [], []
+    total, masked, vz, bad_l, speed, jv, av = [], [], [], [], [], [], []
     obs = env.get_observations()
     with torch.inference_mode():
         for _ in range(args.steps):
@@ -57,6 +62,8 @@ def main() -> None:
             vz.append(torch.nan_to_num(env.v_z.clone(), 1e9, 1e9, -1e9))
             speed.append(torch.nan_to_num(env.sim.qvel[:, :3].abs().amax(-1), 1e9, 1e9, 1e9))
             bad_l.append(nonfinite | overflow)
+            jv.append(torch.nan_to_num(env.sim.qvel[:, 6:].abs().amax(-1), 1e9, 1e9, 1e9))
+            av.append(torch.nan_to_num(env.sim.qvel[:, 3:6].abs().amax(-1), 1e9, 1e9, 1e9))
     stack = lambda xs: torch.stack(xs)  # noqa: E731  (T, N)
     bad = stack(bad_l)
     print(f"{path}: iter {ck['iter']}, {args.num_envs} worlds x {args.steps} steps, std "
@@ -71,6 +78,9 @@ def main() -> None:
     s = stack(speed)
     print("|v_z| quantiles  " + " ".join(f"{x:10.3g}" for x in torch.quantile(v.flatten().double(), qs.double()).tolist()))
     print("max |v| (lin)    " + " ".join(f"{x:10.3g}" for x in torch.quantile(s.flatten().double(), qs.double()).tolist()))
+    print("max |qd| joints  " + " ".join(f"{x:10.3g}" for x in torch.quantile(stack(jv).flatten().double(), qs.double()).tolist()))
+    print("max |w| trunk    " + " ".join(f"{x:10.3g}" for x in torch.quantile(stack(av).flatten().double(), qs.double()).tolist()))
+    print(f"sim settings: {OmegaConf.to_container(cfg.task.sim, resolve=True)}")
     m = stack(masked)
     worst = torch.topk(-m.flatten(), 10).indices
     print("10 most negative trained per-step rewards: (t, world, reward, v_z, max|v|, bad)")

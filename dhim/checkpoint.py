@@ -19,7 +19,13 @@ from dhim.utils.config import ConfigError
 
 CHECKPOINT_VERSION = 1
 #: config keys a resumed run may change (everything else must match the checkpoint)
-RESUME_MUTABLE = ("max_iterations", "device", "num_envs", "resume", "log_dir", "save_interval", "time_limit_min")
+RESUME_MUTABLE = ("max_iterations", "device", "num_envs", "resume", "log_dir", "save_interval", "time_limit_min",
+                  # safety limits, not the task: where a world counts as blown up, contact buffers
+                  "task.termination.max_speed_mps", "task.sim.njmax", "task.sim.nconmax")
+
+
+def _resume_mutable(key: str) -> bool:
+    return key in RESUME_MUTABLE or key.split(".")[0] in RESUME_MUTABLE
 
 #: Config-key migrations for checkpoints written before a config layout change. Each takes the
 #: saved run config (a plain dict) and returns it in today's layout; each must be idempotent
@@ -78,7 +84,7 @@ def config_for_resume(cfg: DictConfig, ckpt_path: str, overrides: list[str] | No
     conflicts = []
     for ov in overrides or []:
         key = ov.lstrip("+~").split("=", 1)[0]
-        if key.split(".")[0] in RESUME_MUTABLE or key.startswith("hydra"):
+        if _resume_mutable(key) or key.startswith("hydra"):
             continue
         now, then = OmegaConf.select(cfg, key, default=None), OmegaConf.select(saved, key, default=None)
         if isinstance(now, DictConfig):
@@ -93,8 +99,8 @@ def config_for_resume(cfg: DictConfig, ckpt_path: str, overrides: list[str] | No
             f"{', '.join(conflicts)} (only {', '.join(RESUME_MUTABLE)} may change)")
     for ov in overrides or []:
         key = ov.lstrip("+~").split("=", 1)[0]
-        if key in RESUME_MUTABLE:
-            saved[key] = cfg[key]
+        if _resume_mutable(key):
+            OmegaConf.update(saved, key, OmegaConf.select(cfg, key), merge=False)
     saved.resume = cfg.resume
     return saved
 

@@ -46,8 +46,21 @@ def test_sim2real_variants_resolve_as_before(variant):
     assert to_dict(build_env_cfg(cfg, num_envs=1).sim2real) == OLD["env_sim2real"][variant]
 
 
+#: deliberate value changes made after the snapshot (key path in the task group -> new value)
+CHANGED_SINCE_SNAPSHOT = {
+    # 2026-12-15: 50 m/s let states on the way to a solver blow-up be paid (see TerminationCfg)
+    ("termination", "max_speed_mps"): 10.0,
+}
+
+
 def test_the_task_group_is_unchanged():
-    assert _group(compose(["device=cpu"]), "task") == OLD["task"]
+    old = copy.deepcopy(OLD["task"])
+    for (*path, key), value in CHANGED_SINCE_SNAPSHOT.items():
+        node = old
+        for k in path:
+            node = node[k]
+        node[key] = value
+    assert _group(compose(["device=cpu"]), "task") == old
 
 
 @pytest.mark.parametrize("group,base", [("estimator", "dual"), ("sim2real", "dr_pd")])

@@ -1,7 +1,8 @@
 """Config-key migrations of issue 17 (dhim.checkpoint.CONFIG_MIGRATIONS): each one on the old
 layout, on today's (unchanged), applied twice (idempotent); and the committed old-layout
-checkpoint (checkpoints/lunar_pronk_dual.pt) loading, acting and planning an evaluation exactly
-as it did before the layout changed (tests/data/lunar_pronk_dual_outputs_a4aded8.json)."""
+checkpoint of then (the 30-iteration CPU smoke checkpoint, kept as
+tests/data/smoke_checkpoint_a4aded8.pt) loading, acting and planning an evaluation exactly as it
+did before the layout changed (tests/data/lunar_pronk_dual_outputs_a4aded8.json)."""
 
 from __future__ import annotations
 
@@ -18,8 +19,9 @@ from dhim.config import build_runner_cfg, compose
 from dhim.terrain.config import LEGACY_PROPORTIONS_ORDER as C_LEGACY
 
 ROOT = Path(__file__).resolve().parents[1]
-COMMITTED = ROOT / "checkpoints" / "lunar_pronk_dual.pt"
-#: the committed checkpoint the outputs below were recorded with (a GPU session may replace it)
+#: the old-layout checkpoint the outputs below were recorded with (checkpoints/lunar_pronk_dual.pt
+#: at a4aded8; that path now holds the trained policy)
+COMMITTED = ROOT / "tests" / "data" / "smoke_checkpoint_a4aded8.pt"
 COMMITTED_SHA256 = "7fe660ee9ee3056dc4340e5779edf2ecfd3fe7c755d8e1d19901fc40e6cb295e"
 OUTPUTS = json.loads((ROOT / "tests" / "data" / "lunar_pronk_dual_outputs_a4aded8.json").read_text())
 
@@ -131,7 +133,7 @@ def test_a_policy_json_with_the_positional_list_still_builds_its_terrain():
 
 
 # --- the committed old-layout checkpoint ---------------------------------------------------------
-def test_the_committed_checkpoint_loads_acts_and_plans_as_before():
+def test_the_old_layout_checkpoint_loads_acts_and_plans_as_before():
     from tensordict import TensorDict
 
     from dhim.eval.evaluate import EvalSpec, plan_evaluation
@@ -144,9 +146,7 @@ def test_the_committed_checkpoint_loads_acts_and_plans_as_before():
             n: v for n, v in zip(C_LEGACY, raw["terrain"]["proportions"]) if v}
     pol = load_policy(str(COMMITTED), device="cpu", num_envs=2, terrain="plane")
     plan = plan_evaluation(str(COMMITTED), EvalSpec())  # its own (curriculum) terrain, by name
-    same_file = hashlib.sha256(COMMITTED.read_bytes()).hexdigest() == COMMITTED_SHA256
-    if not same_file:
-        pytest.skip("checkpoints/lunar_pronk_dual.pt was replaced: it loaded; the recorded outputs are the old one's")
+    assert hashlib.sha256(COMMITTED.read_bytes()).hexdigest() == COMMITTED_SHA256
     assert int(pol.ckpt["iter"]) == OUTPUTS["iter"]
     assert plan.types == OUTPUTS["plan_types"] and plan.num_rows == OUTPUTS["plan_rows"]
     g = torch.Generator().manual_seed(OUTPUTS["obs_seed"])
@@ -155,3 +155,19 @@ def test_the_committed_checkpoint_loads_acts_and_plans_as_before():
     actions = pol.act(td)
     torch.testing.assert_close(actions, torch.tensor(OUTPUTS["actions"]), atol=1e-6, rtol=1e-6)
     torch.testing.assert_close(pol.estimates(), torch.tensor(OUTPUTS["estimates"]), atol=1e-6, rtol=1e-6)
+
+
+def test_a_resumed_run_may_change_the_safety_limits_and_nothing_of_the_task():
+    """resume= keeps the checkpoint's config; of the overrides, the run-control keys and the
+    safety limits (RESUME_MUTABLE, dotted keys included) are applied, any other difference is
+    refused by name."""
+    from dhim.utils.config import ConfigError
+
+    ov = ["task.termination.max_speed_mps=7.5", "num_envs=8", f"resume={COMMITTED}"]
+    cfg = compose(["device=cpu", *ov])
+    saved = C.config_for_resume(cfg, str(COMMITTED), ov)
+    assert saved.task.termination.max_speed_mps == 7.5 and saved.num_envs == 8
+    assert saved.task.sim.cone == "pyramidal"  # the checkpoint's own (fast) contact settings stay
+    bad = ["task.sim.iterations=40", f"resume={COMMITTED}"]
+    with pytest.raises(ConfigError, match=r"task\.sim\.iterations"):
+        C.config_for_resume(compose(["device=cpu", *bad]), str(COMMITTED), bad)

@@ -162,9 +162,9 @@ def test_the_committed_old_layout_checkpoint_loads_into_the_same_env_config():
 
     from dhim.checkpoint import load_checkpoint
 
-    raw = torch.load("checkpoints/lunar_pronk_dual.pt", map_location="cpu", weights_only=False)["config"]
+    raw = torch.load("tests/data/smoke_checkpoint_a4aded8.pt", map_location="cpu", weights_only=False)["config"]
     assert "w_v" in raw["reward"] and "scales" not in raw["reward"]  # written in the old layout
-    ck = load_checkpoint("checkpoints/lunar_pronk_dual.pt")
+    ck = load_checkpoint("tests/data/smoke_checkpoint_a4aded8.pt")
     ecfg = build_env_cfg(OmegaConf.create(ck["config"]), num_envs=1)
     today = build_env_cfg(compose(["device=cpu"]), num_envs=1)
     assert ecfg.reward.scales == today.reward.scales

@@ -120,3 +120,19 @@ def test_incompatible_checkpoint_is_refused(tmp_path):
     torch.save({"foo": 1}, bad)
     r = run("scripts/play.py", "--checkpoint", str(bad), "--device", "cpu", "--no-video", check=False)
     assert r.returncode != 0 and "not a dhim checkpoint" in r.stdout + r.stderr
+
+
+def test_the_shipped_checkpoint_plays_on_a_fresh_clone(tmp_path):
+    """checkpoints/lunar_pronk_dual.pt (the GPU-trained policy, checkpoints/README.md) loads through
+    today's migrations and plays: its iteration is the one the README table gives, and the metrics
+    line is printed."""
+    import re
+
+    ck = torch.load(ROOT / "checkpoints" / "lunar_pronk_dual.pt", map_location="cpu", weights_only=False)
+    table = (ROOT / "checkpoints" / "README.md").read_text()
+    row = next(line for line in table.splitlines() if line.startswith("| `lunar_pronk_dual.pt`"))
+    assert f"| {int(ck['iter'])} |" in row
+    r = run("scripts/play.py", "--checkpoint", "checkpoints/lunar_pronk_dual.pt", "--steps", "40",
+            "--num-envs", "2", "--device", "cpu", "--terrain", "plane", "--no-video", "--out", str(tmp_path))
+    m = re.search(r"\[play\] metrics: (.*)", r.stdout)
+    assert m and "nan" not in m.group(1).lower(), r.stdout[-2000:]

@@ -50,7 +50,7 @@ obs:
 termination:
   contact_classes: [trunk, thigh]
   tilt_limit_rad: 1.0
-  max_speed_mps: 50.0
+  max_speed_mps: 10.0   # faster = a physics blow-up (see TerminationCfg); may change on resume
 
 domain_rand:
   friction_enabled: true

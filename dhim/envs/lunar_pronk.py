@@ -237,6 +237,7 @@ class LunarPronkEnv(VecEnv):
         dones = terminated | time_out
         rew = self._reward(phase, jump_ended, terminated)
         rew = torch.where(bad, torch.zeros_like(rew), torch.nan_to_num(rew, 0.0, 0.0, 0.0))
+        self._sum_terms(bad)
         self._after_step(phase, dones, time_out, causes)
 
         self.extras = {"time_outs": time_out}
@@ -340,11 +341,19 @@ class LunarPronkEnv(VecEnv):
         terms = {}
         for name, fn, scale in self._weighted_terms:
             v = torch.nan_to_num(fn(ctx) * scale, 0.0, 0.0, 0.0)
-            self.episode_sums[name] = self.episode_sums[name] + v
             terms[name] = v
             total = total + v
         self.reward_terms = terms
         return total
+
+    def _sum_terms(self, bad: torch.Tensor) -> None:
+        """Add this step's weighted terms to the episode sums, as the policy was paid: a bad
+        world's step earns nothing (its reward is zeroed), so its terms are zeroed here too and
+        ``reward_terms`` sums to the reward returned."""
+        for name, v in self.reward_terms.items():
+            v = torch.where(bad, torch.zeros_like(v), v)
+            self.reward_terms[name] = v
+            self.episode_sums[name] = self.episode_sums[name] + v
 
     # ------------------------------------------------------------------ disturbances
     def _trigger_disturbance(self, phase: R.Phase) -> None:
