@@ -17,6 +17,7 @@ unset MUJOCO_GL PYOPENGL_PLATFORM
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
 RUN=/tmp/train
 FAST=(task.sim.cone=pyramidal task.sim.impratio=1.0 task.sim.foot_condim=3 task.sim.iterations=15 task.sim.ls_iterations=10)
+SAFETY=(task.termination.max_speed_mps=10.0)   # RESUME_MUTABLE safety limits (dhim/checkpoint.py)
 latest() { ls -t "$RUN"/model_*.pt 2>/dev/null | head -1; }
 collect() {
   cp /tmp/train.log "$OUT/train_log.txt" 2>/dev/null
@@ -30,7 +31,9 @@ start)
   min=$2; shift 2
   extra=("$@")
   # a resumed run keeps its checkpoint's config (fast settings included); a new one gets them here
-  if [[ " ${extra[*]} " != *" resume="* ]]; then extra=(task=lunar_pronk "${FAST[@]}" "${extra[@]}"); fi
+  # a resumed run keeps its checkpoint's config except the safety limits, which take today's values
+  if [[ " ${extra[*]} " != *" resume="* ]]; then extra=(task=lunar_pronk "${FAST[@]}" "${extra[@]}")
+  else extra=("${SAFETY[@]}" "${extra[@]}"); fi
   setsid nohup python scripts/train.py num_envs=4096 max_iterations=6000 time_limit_min="$min" \
       save_interval=${SAVE_INTERVAL:-100} log_dir=$RUN "${extra[@]}" > /tmp/train.log 2>&1 < /dev/null &
   sleep "${START_WAIT:-75}"

@@ -91,6 +91,11 @@ def main(argv: list[str] | None = None) -> int:
         frames = render_frames(env.sim.mjm, qpos[::stride], args.width, args.height)
         write_mp4(frames, str(mp4), fps=int(round(1.0 / (dt * stride))))
         print(f"[play] wrote {mp4} ({len(frames)} frames, MUJOCO_GL={gl})")
+        # a still for the README: the video's frame where world 0's trunk is highest
+        top = int(np.argmax([q[2] for q in qpos[::stride]]))
+        still = out / "still.png"
+        _write_png(frames[top], still)
+        print(f"[play] wrote {still} (t = {top * stride * dt:.2f} s, trunk z {qpos[::stride][top][2]:.3f} m)")
 
     # metrics: finished episodes plus the running counters of the ones still going
     s = metrics.summary()
@@ -113,5 +118,15 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _write_png(frame, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plt.imsave(str(path), frame)
+
+
 if __name__ == "__main__":
     sys.exit(main())
+
