@@ -13,8 +13,8 @@ from dhim.sim.model import HeightField
 from dhim.sim.terrain_query import HeightQuery
 
 
-def _env() -> LunarPronkEnv:
-    cfg = build_env_cfg(compose(["device=cpu", "terrain=uneven_ground", "sim2real=none"]), num_envs=4)
+def _env(*overrides: str) -> LunarPronkEnv:
+    cfg = build_env_cfg(compose(["device=cpu", "terrain=uneven_ground", "sim2real=none", *overrides]), num_envs=4)
     cfg = dataclasses.replace(cfg, obs=dataclasses.replace(cfg.obs, noise=dataclasses.replace(cfg.obs.noise, enabled=False)))
     return LunarPronkEnv(cfg, device="cpu", episode_extras="accumulate")
 
@@ -52,3 +52,32 @@ def test_nan_and_far_off_worlds_are_reset_without_touching_the_others():
         assert torch.equal(a.get_observations()["policy"][w], b.get_observations()["policy"][w])
     stats = a.pop_episode_stats()
     assert stats["reset_nonfinite_worlds"] == 2
+
+
+def test_a_world_past_the_speed_limit_is_a_blown_up_world_and_is_paid_nothing():
+    """15 m/s is impossible for the A1 (TerminationCfg.max_speed_mps = 10): the world is reset and
+    counted, its reward is 0, and its terms stay out of the episode sums and the logged per-term
+    rates (before, -v_z^2 = -225 per step reached the logs while the trained reward was zeroed)."""
+    env = _env("reward=no_phase")  # every stage term active: R_land pays -v_z^2 in any phase
+    assert env.cfg.termination.max_speed_mps == 10.0
+    zeros = torch.zeros(4, 12)
+    for _ in range(5):
+        env.step(zeros)
+    env.pop_episode_stats()
+    env.sim.qvel[2, 2] = 15.0  # flung up at 15 m/s: R_land = -v_z^2 = -225 per step if it were paid
+    unpaid = {}
+    sum_terms = env._sum_terms
+
+    def recording(bad):
+        unpaid.update({k: v.clone() for k, v in env.reward_terms.items()})
+        sum_terms(bad)
+
+    env._sum_terms = recording
+    _, rew, dones, _ = env.step(zeros)
+    assert sum(unpaid.values())[2] < -100.0  # what the world's terms were before the bad-world mask
+    assert dones[2] and not dones[[0, 1, 3]].any() and rew[2] == 0
+    assert all(float(v[2]) == 0.0 for v in env.reward_terms.values())
+    assert abs(float(sum(env.reward_terms.values())[0] - rew[0])) < 1e-6  # the terms sum to the reward
+    stats = env.pop_episode_stats()
+    assert stats["reset_nonfinite_worlds"] == 1
+    assert stats["rew_land"] > -50.0, stats["rew_land"]  # with the unpaid step: about -225 / 0.12 s

@@ -134,5 +134,11 @@ def test_the_shipped_checkpoint_plays_on_a_fresh_clone(tmp_path):
     assert f"| {int(ck['iter'])} |" in row
     r = run("scripts/play.py", "--checkpoint", "checkpoints/lunar_pronk_dual.pt", "--steps", "40",
             "--num-envs", "2", "--device", "cpu", "--terrain", "plane", "--no-video", "--out", str(tmp_path))
+    import json
+    import math
+
     m = re.search(r"\[play\] metrics: (.*)", r.stdout)
-    assert m and "nan" not in m.group(1).lower(), r.stdout[-2000:]
+    assert m, r.stdout[-2000:]
+    metrics = json.loads(m.group(1))
+    assert metrics["steps"] == 40 and metrics["envs"] == 2
+    assert all(math.isfinite(metrics[k]) for k in ("v_z MSE", "v_x MSE", "v_y MSE", "h MSE")), metrics

@@ -183,7 +183,8 @@ class MatrixEnv(LunarPronkEnv):
         return {**super()._termination_causes(bad), "off_deck": off}
 
     def _reward(self, phase, jump_ended: torch.Tensor, terminated: torch.Tensor) -> torch.Tensor:
-        """The testbed pays no reward."""
+        """The testbed pays no reward (no terms)."""
+        self.reward_terms = {}
         return torch.zeros(self.num_envs, device=self.device)
 
     def _after_step(self, phase, dones: torch.Tensor, time_out: torch.Tensor, causes: dict[str, torch.Tensor]) -> None:
