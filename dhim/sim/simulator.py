@@ -10,6 +10,7 @@ return device tensors that the caller reads when it logs.
 from __future__ import annotations
 
 import contextlib
+import os
 import warnings
 
 import mujoco
@@ -19,9 +20,18 @@ import torch
 import warp as wp
 from mujoco_warp._src.types import vec6  # the geomgroup mask type of mjw.rays
 
+from dhim.sim import mjw_fixes
 from dhim.sim.config import ROBOT_COLLISION_CLASSES, SimCfg
 from dhim.sim.model import FOOT_GEOMS, JOINT_NAMES, TERRAIN_GEOM, TERRAIN_GROUP, HeightField, build_model, resolve_path
 from dhim.sim.terrain_query import HeightQuery
+
+#: mujoco-warp 4.0.0's heightfield witness points: float32 cancellation far from the terrain's
+#: centre (metres of fake penetration: the blow-ups) and the capsule end chosen by position, not
+#: depth (dhim/sim/mjw_fixes.py). Applied before any kernel is built (warp resolves the globals
+#: at build time). DHIM_MJW_HFIELD_FIX=0 leaves mujoco-warp as it is, =precision applies only
+#: the first fix: for comparisons (dev/blowup_probe.py), not for training.
+_FIX = os.environ.get("DHIM_MJW_HFIELD_FIX", "all")
+MJW_HFIELD_FIX = _FIX != "0" and mjw_fixes.apply(_FIX)
 
 #: overflows that mean results were truncated: the world's step is not trustworthy
 BUFFER_OVERFLOWS = int(
