@@ -26,12 +26,11 @@ from dhim.sim.model import FOOT_GEOMS, JOINT_NAMES, TERRAIN_GEOM, TERRAIN_GROUP,
 from dhim.sim.terrain_query import HeightQuery
 
 #: mujoco-warp 4.0.0's heightfield witness points: float32 cancellation far from the terrain's
-#: centre (metres of fake penetration: the blow-ups) and the capsule end chosen by position, not
-#: depth (dhim/sim/mjw_fixes.py). Applied before any kernel is built (warp resolves the globals
-#: at build time). DHIM_MJW_HFIELD_FIX=0 leaves mujoco-warp as it is, =precision applies only
-#: the first fix: for comparisons (dev/blowup_probe.py), not for training.
-_FIX = os.environ.get("DHIM_MJW_HFIELD_FIX", "all")
-MJW_HFIELD_FIX = _FIX != "0" and mjw_fixes.apply(_FIX)
+#: centre (metres of fake penetration: the blow-ups; dhim/sim/mjw_fixes.py). Applied before any
+#: kernel is built (warp resolves the globals at build time). DHIM_MJW_HFIELD_FIX=0 leaves
+#: mujoco-warp as it is: for comparisons (dev/blowup_probe.py), not for training.
+_FIX = os.environ.get("DHIM_MJW_HFIELD_FIX", "1")
+MJW_HFIELD_FIX = _FIX != "0" and mjw_fixes.apply()
 
 #: overflows that mean results were truncated: the world's step is not trustworthy
 BUFFER_OVERFLOWS = int(
