@@ -170,8 +170,10 @@ class TerminationCfg:
     #: a world whose trunk moves faster than this (any axis) has blown up: reset, count, no reward.
     #: The A1 cannot reach it under lunar gravity (a pronk takes off at ~1.4 m/s; 10 m/s is ~600 J
     #: of kinetic energy, its 12 motors give < 200 J in a 20 ms policy step); at 50 m/s (before
-    #: 2026-12-15) the states on the way to a solver blow-up were paid R_land = -v_z^2 of up to
-    #: -2500 per step and fed the estimator 20-50 m/s targets (see README, "Non-finite worlds").
+    #: 2026-12-15) the states on the way to a blow-up were paid R_land = -v_z^2 of up to
+    #: -2500 per step and fed the estimator 20-50 m/s targets. Those were contact blow-ups
+    #: (mujoco-warp's heightfield witness points, fixed in dhim/sim/mjw_fixes.py); this stays as the
+    #: net for any other (README, "Non-finite worlds").
     max_speed_mps: float = 10.0
 
     def validate(self, path: str) -> None:
