@@ -20,9 +20,11 @@ from dhim.terrain.config import LEGACY_PROPORTIONS_ORDER as C_LEGACY
 
 ROOT = Path(__file__).resolve().parents[1]
 #: the old-layout checkpoint the outputs below were recorded with (checkpoints/lunar_pronk_dual.pt
-#: at a4aded8; that path now holds the trained policy)
+#: at a4aded8, sha256 7fe660ee...; that path now holds the trained policy), kept without its two
+#: optimizer states (2.4 MB instead of 7.1: the tree must fit a GPU call beside the packages;
+#: evaluation and play never load optimizers)
 COMMITTED = ROOT / "tests" / "data" / "smoke_checkpoint_a4aded8.pt"
-COMMITTED_SHA256 = "7fe660ee9ee3056dc4340e5779edf2ecfd3fe7c755d8e1d19901fc40e6cb295e"
+COMMITTED_SHA256 = "ecb452ca64b4f064b42397a0acb40a3776e7dded232ff2924b9d07e1c96cc889"
 OUTPUTS = json.loads((ROOT / "tests" / "data" / "lunar_pronk_dual_outputs_a4aded8.json").read_text())
 
 
