@@ -56,24 +56,13 @@ def main() -> None:
     p.add_argument("--set", nargs="*", default=[])
     args = p.parse_args()
 
-    from dhim.checkpoint import find_checkpoint, load_checkpoint
-    from dhim.config import build_env_cfg
-    from dhim.envs.lunar_pronk import LunarPronkEnv
+    from dhim.eval.policy import load_policy
     from dhim.sim.simulator import Simulator
-    from dhim.train import make_runner
 
-    path = find_checkpoint(args.checkpoint)
-    ck = load_checkpoint(path)
-    cfg = OmegaConf.create(ck["config"])
-    cfg.device, cfg.num_envs, cfg.seed = "cpu", args.num_envs, args.seed
-    for kv in args.set:
-        k, v = kv.split("=", 1)
-        OmegaConf.update(cfg, k, OmegaConf.create(f"v: {v}").v, merge=False)
-    env = LunarPronkEnv(build_env_cfg(cfg, num_envs=args.num_envs), device="cpu")
-    runner = make_runner(cfg, env, log_dir=None, device="cpu")
-    runner.load(path)
-    actor = runner.alg.actor
-    actor.eval()
+    # the policy under its training conditions (air spawns included), with the --set overrides
+    pol = load_policy(args.checkpoint, device="cpu", num_envs=args.num_envs, as_trained=True,
+                      overrides=[f"seed={args.seed}", *args.set])
+    cfg, env, actor = pol.config, pol.env, pol.runner.alg.actor
     s = env.sim
     print(f"sim: {OmegaConf.to_container(cfg.task.sim, resolve=True)}")
 

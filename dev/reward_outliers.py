@@ -28,22 +28,12 @@ def main() -> None:
                    "task.sim.cone=elliptic task.sim.impratio=100 (the Menagerie contact settings)")
     args = p.parse_args()
 
-    from dhim.checkpoint import find_checkpoint, load_checkpoint
-    from dhim.config import build_env_cfg
-    from dhim.envs.lunar_pronk import LunarPronkEnv
-    from dhim.train import make_runner
+    from dhim.eval.policy import load_policy
 
-    path = find_checkpoint(args.checkpoint)
-    ck = load_checkpoint(path)
-    cfg = OmegaConf.create(ck["config"])
-    cfg.device, cfg.num_envs, cfg.seed = args.device, args.num_envs, args.seed
-    for kv in args.set:
-        k, v = kv.split("=", 1)
-        OmegaConf.update(cfg, k, OmegaConf.create({"v": v} if not v else f"v: {v}").v, merge=False)
-    env = LunarPronkEnv(build_env_cfg(cfg, num_envs=args.num_envs), device=args.device)
-    runner = make_runner(cfg, env, log_dir=None, device=args.device)
-    runner.load(path)
-    alg = runner.alg
+    # the policy under its training conditions (air spawns included), with the --set overrides
+    pol = load_policy(args.checkpoint, device=args.device, num_envs=args.num_envs, as_trained=True,
+                      overrides=[f"seed={args.seed}", *args.set])
+    path, ck, cfg, env, alg = pol.path, pol.ckpt, pol.config, pol.env, pol.runner.alg
     alg.actor.eval()
 
     names = list(env.reward_names)

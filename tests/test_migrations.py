@@ -173,3 +173,13 @@ def test_a_resumed_run_may_change_the_safety_limits_and_nothing_of_the_task():
     bad = ["task.sim.iterations=40", f"resume={COMMITTED}"]
     with pytest.raises(ConfigError, match=r"task\.sim\.iterations"):
         C.config_for_resume(compose(["device=cpu", *bad]), str(COMMITTED), bad)
+
+
+def test_load_policy_takes_overrides_and_can_keep_the_training_spawn():
+    from dhim.eval.policy import load_policy
+
+    trained = C.load_checkpoint(str(COMMITTED))["config"]["task"]["spawn"]["air_fraction"]
+    pol = load_policy(str(COMMITTED), device="cpu", num_envs=2, terrain="plane",
+                      overrides=["task.sim.iterations=20"], as_trained=True)
+    assert pol.env.cfg.sim.iterations == 20 and pol.env.cfg.spawn.air_fraction == trained
+    assert load_policy(str(COMMITTED), device="cpu", num_envs=2, terrain="plane").env.cfg.spawn.air_fraction == 0.0

@@ -12,7 +12,7 @@ from dhim.checkpoint import find_checkpoint, load_checkpoint
 from dhim.config import build_env_cfg, check_top_level, load_preset, terrain_preset
 from dhim.envs.config import EnvCfg, Sim2RealCfg
 from dhim.train import make_runner
-from dhim.utils.config import from_dict
+from dhim.utils.config import from_dict, parse_overrides
 
 
 @dataclasses.dataclass
@@ -41,12 +41,16 @@ class LoadedPolicy:
 
 
 def load_policy(path: str, device: str = "auto", num_envs: int = 1, terrain: str | None = None,
-                env_cfg_edit=None, sim2real: str | None = None) -> LoadedPolicy:
+                env_cfg_edit=None, sim2real: str | None = None, overrides: list[str] | None = None,
+                as_trained: bool = False) -> LoadedPolicy:
     """Rebuild env + runner from the checkpoint's own config and load its weights.
 
     ``terrain`` replaces the terrain with a preset, ``sim2real`` the sim2real group with another
-    option (both through dhim.config.load_preset);
-    ``env_cfg_edit(EnvCfg) -> EnvCfg`` may change anything else (evaluation commands...)."""
+    option (both through dhim.config.load_preset); ``overrides`` (``key=value``, the one override
+    syntax: dhim.utils.config.parse_overrides) change keys of the checkpoint's run config;
+    ``env_cfg_edit(EnvCfg) -> EnvCfg`` may change anything else (evaluation commands...).
+    Evaluation starts every episode on the ground; ``as_trained`` keeps the training spawn (air
+    starts included), for probes of the policy under training conditions (dev/)."""
     from dhim.envs.lunar_pronk import LunarPronkEnv
     from dhim.sim.simulator import resolve_device
 
@@ -57,6 +61,8 @@ def load_policy(path: str, device: str = "auto", num_envs: int = 1, terrain: str
         check_top_level(cfg)
     except Exception as e:
         raise ValueError(f"{ckpt_path}: incompatible checkpoint config: {e}") from e
+    if overrides:
+        cfg = OmegaConf.merge(cfg, parse_overrides(overrides))
     dev = resolve_device(device)
     cfg.device = dev
     cfg.num_envs = int(num_envs)
@@ -66,8 +72,8 @@ def load_policy(path: str, device: str = "auto", num_envs: int = 1, terrain: str
     if sim2real is not None:
         env_cfg = dataclasses.replace(env_cfg, sim2real=from_dict(Sim2RealCfg, load_preset("sim2real", sim2real),
                                                                   f"sim2real[{sim2real}]"))
-    # evaluation and replay start every episode on the ground (training may start some in the air)
-    env_cfg = dataclasses.replace(env_cfg, spawn=dataclasses.replace(env_cfg.spawn, air_fraction=0.0))
+    if not as_trained:  # evaluation and replay start every episode on the ground (training may start some in the air)
+        env_cfg = dataclasses.replace(env_cfg, spawn=dataclasses.replace(env_cfg.spawn, air_fraction=0.0))
     if env_cfg_edit is not None:
         env_cfg = env_cfg_edit(env_cfg)
     env = LunarPronkEnv(env_cfg, device=dev, episode_extras="accumulate")
