@@ -59,31 +59,35 @@ def test_disabled_starts_over_all_rows_and_never_moves():
     assert set(cur.levels.tolist()) == set(range(ROWS))
     before = cur.levels.clone()
     n = cur.num_envs
-    cur.update(torch.ones(n, dtype=torch.bool), torch.full((n,), MAX_S), MAX_S, torch.ones(n))
-    cur.update(torch.ones(n, dtype=torch.bool), torch.zeros(n), MAX_S, torch.zeros(n))
+    cur.update(torch.ones(n, dtype=torch.bool), torch.full((n,), MAX_S), MAX_S, torch.ones(n), torch.full((n,), 10.0))
+    cur.update(torch.ones(n, dtype=torch.bool), torch.zeros(n), MAX_S, torch.zeros(n), torch.zeros(n))
     assert torch.equal(cur.levels, before)
 
 
 def test_promotion_and_demotion_rules():
-    cfg = dict(promote_survival_frac=0.9, promote_landing_success=0.8, demote_survival_frac=0.5, demote_landing_success=0.4)
+    cfg = dict(promote_survival_frac=0.9, promote_landing_success=0.8, promote_min_jumps=8, demote_survival_frac=0.5,
+               demote_landing_success=0.4)
+    nan = float("nan")
     cases = [
-        # survival_s, landing, expected step
-        (20.0, 0.9, +1),  # survived and landed: promote
-        (18.0, 0.8, +1),  # thresholds inclusive
-        (17.9, 0.9, 0),  # survived most, not enough: stay
-        (20.0, 0.7, 0),  # landing between thresholds: stay
-        (20.0, float("nan"), 0),  # no landing at all: never promote; survival decides -> stay
-        (5.0, float("nan"), -1),  # no landing and fell early: demote
-        (9.9, 0.95, -1),  # fell before half: demote even with good landings
-        (20.0, 0.3, -1),  # survived but landings bad: demote
-        (10.0, 0.4, 0),  # both exactly at the demote thresholds: stay
+        # survival_s, landing, landed jumps, expected step
+        (20.0, 0.9, 10, +1),  # survived and landed its jumps: promote
+        (18.0, 0.8, 8, +1),  # thresholds inclusive
+        (20.0, 1.0, 7, 0),  # landed well, too few jumps: stay
+        (17.9, 0.9, 10, 0),  # survived most, not enough: stay
+        (20.0, 0.7, 10, 0),  # landing between thresholds: stay
+        (20.0, nan, 0, -1),  # stood the whole episode, never jumped: demote (it used to stay)
+        (5.0, nan, 0, -1),  # no landing and fell early: demote
+        (9.9, 0.95, 10, -1),  # fell before half: demote even with good landings
+        (20.0, 0.3, 10, -1),  # survived but landings bad: demote
+        (10.0, 0.4, 3, 0),  # both exactly at the demote thresholds: stay
     ]
     cur = make(num_envs=len(cases), **cfg)
     set_levels(cur, [2] * len(cases))
     survival = torch.tensor([c[0] for c in cases])
     landing = torch.tensor([c[1] for c in cases])
-    cur.update(torch.ones(len(cases), dtype=torch.bool), survival, MAX_S, landing)
-    assert cur.levels.tolist() == [2 + c[2] for c in cases]
+    jumps = torch.tensor([float(c[2]) for c in cases])
+    cur.update(torch.ones(len(cases), dtype=torch.bool), survival, MAX_S, landing, jumps)
+    assert cur.levels.tolist() == [2 + c[3] for c in cases]
 
 
 def test_only_done_envs_move():
@@ -92,7 +96,7 @@ def test_only_done_envs_move():
     done = torch.tensor([True, False, True, False, True, False])
     survival = torch.tensor([20.0, 20.0, 1.0, 1.0, 20.0, 20.0])
     landing = torch.tensor([1.0, 1.0, 1.0, 1.0, 0.6, 0.0])
-    cur.update(done, survival, MAX_S, landing)
+    cur.update(done, survival, MAX_S, landing, torch.full((6,), 10.0))
     assert cur.levels.tolist() == [2, 1, 0, 1, 1, 1]
 
 
@@ -101,7 +105,7 @@ def test_never_below_zero():
     set_levels(cur, [0, 0, 1, 0])
     n = 4
     for _ in range(3):
-        cur.update(torch.ones(n, dtype=torch.bool), torch.zeros(n), MAX_S, torch.zeros(n))
+        cur.update(torch.ones(n, dtype=torch.bool), torch.zeros(n), MAX_S, torch.zeros(n), torch.zeros(n))
     assert cur.levels.tolist() == [0, 0, 0, 0]
 
 
@@ -109,7 +113,7 @@ def test_past_the_top_goes_to_a_random_level():
     n = 4000
     cur = make(num_envs=n, seed=3)
     set_levels(cur, [ROWS - 1] * (n // 2) + [ROWS - 2] * (n // 2))
-    cur.update(torch.ones(n, dtype=torch.bool), torch.full((n,), MAX_S), MAX_S, torch.ones(n))
+    cur.update(torch.ones(n, dtype=torch.bool), torch.full((n,), MAX_S), MAX_S, torch.ones(n), torch.full((n,), 10.0))
     top_half, below = cur.levels[: n // 2], cur.levels[n // 2 :]
     assert torch.all(below == ROWS - 1)  # just promoted to the top, not past it
     assert top_half.min() >= 0 and top_half.max() <= ROWS - 1
@@ -118,7 +122,7 @@ def test_past_the_top_goes_to_a_random_level():
     # Deterministic in the generator.
     again = make(num_envs=n, seed=3)
     set_levels(again, [ROWS - 1] * (n // 2) + [ROWS - 2] * (n // 2))
-    again.update(torch.ones(n, dtype=torch.bool), torch.full((n,), MAX_S), MAX_S, torch.ones(n))
+    again.update(torch.ones(n, dtype=torch.bool), torch.full((n,), MAX_S), MAX_S, torch.ones(n), torch.full((n,), 10.0))
     assert torch.equal(again.levels, cur.levels)
 
 
@@ -143,4 +147,6 @@ def test_config_validation():
         from_dict(CurriculumCfg, {"promote_landing_success": 1.5}, "curriculum")
     with pytest.raises(ConfigError, match=r"curriculum\.demote_landing_success"):
         from_dict(CurriculumCfg, {"demote_landing_success": 0.9}, "curriculum")
+    with pytest.raises(ConfigError, match=r"curriculum\.promote_min_jumps"):
+        from_dict(CurriculumCfg, {"promote_min_jumps": 0}, "curriculum")
     assert dataclasses.asdict(from_dict(CurriculumCfg, {}, "curriculum")) == dataclasses.asdict(CurriculumCfg())

@@ -57,20 +57,53 @@ def test_gates_partition_takeoff_flight_landing():
 
 
 def test_peak_bonus_is_paid_once_per_jump_and_only_within_tolerance():
+    from dhim.envs.jumps import JumpState, jump_step
+
     h_thr, h_cmd, delta = 0.36, torch.tensor([0.58, 0.58]), 0.04
-    # two worlds fly the same arc scaled to apexes 0.60 (hit) and 0.65 (miss)
+    # two worlds fly the same arc scaled to apexes 0.60 (hit) and 0.65 (miss); feet leave the
+    # ground after the first sample and touch down at the last two
     arc = [0.30, 0.34, 0.40, 0.50, 0.57, 0.60, 0.58, 0.50, 0.40, 0.33, 0.30, 0.30]
+    contact = [True] + [False] * 9 + [True, True]
     paid = torch.zeros(2)
     n_ended = torch.zeros(2)
-    in_flight, apex = torch.zeros(2, dtype=torch.bool), torch.zeros(2)
-    for x in arc:
+    s = JumpState(torch.zeros(2, dtype=torch.long), torch.zeros(2), torch.zeros(2, dtype=torch.bool),
+                  torch.zeros(2, dtype=torch.bool))
+    for x, c in zip(arc, contact):
         h = torch.tensor([x, 0.30 + (x - 0.30) * (0.35 / 0.30)])
-        in_flight, apex, ended = R.jump_tracker_step(in_flight, apex, h, h_thr)
-        paid += R.peak_bonus(apex, h_cmd, delta, ended)
+        s, ended = jump_step(s, h, torch.tensor([c, c]), h_thr, 5, torch)
+        paid += R.peak_bonus(s.apex, h_cmd, delta, ended)
         n_ended += ended.float()
     assert n_ended.tolist() == [1, 1]
-    assert apex[0].item() == pytest.approx(0.60) and apex[1].item() == pytest.approx(0.65)
+    assert s.apex[0].item() == pytest.approx(0.60) and s.apex[1].item() == pytest.approx(0.65)
     assert paid.tolist() == [1.0, 0.0]
+
+
+def test_jump_rule_counts_only_real_flights():
+    """A flight is >= 5 steps with no foot down that rises above h_thr, not the spawn's drop:
+    rearing (CoM high, a foot down), a low hop and the spawn drop are no jump; torch and numpy
+    (the C-MuJoCo runtime) run the same rule."""
+    import numpy as np
+
+    from dhim.envs.jumps import JumpState, jump_step
+
+    h_thr = 0.36
+    up, down = [0.45] * 8, [0.30]
+    cases = {  # name: (heights, contacts, spawn drop, expected touchdowns)
+        "jump": ([0.3] + up + down, [True] + [False] * 8 + [True], False, 1),
+        "rear": ([0.3] + up + down, [True] * 10, False, 0),
+        "low_hop": ([0.3] + [0.34] * 8 + down, [True] + [False] * 8 + [True], False, 0),
+        "short": ([0.3] + [0.45] * 3 + down, [True] + [False] * 3 + [True], False, 0),
+        "spawn_drop": (up + down, [False] * 8 + [True], True, 0),
+    }
+    for name, (hs, cs, spawn, expected) in cases.items():
+        for xp in (torch, np):
+            arr = (lambda v, **k: torch.tensor([v], **k)) if xp is torch else (lambda v, **k: np.asarray(v))
+            s = JumpState(arr(0), arr(0.0), arr(False), arr(spawn))
+            n = 0
+            for h, c in zip(hs, cs):
+                s, td = jump_step(s, arr(h), arr(c), h_thr, 5, xp)
+                n += int(td.item() if xp is torch else td)
+            assert n == expected, (name, xp.__name__, n)
 
 
 # ---------------------------------------------------------------- the env

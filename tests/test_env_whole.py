@@ -95,9 +95,23 @@ S = {"velocity": 1.3, "regularization": 0.7, "peak": 9.0, "apex": 2.5, "takeoff"
 H_THR, H_STANCE, G_MOON, ALPHA = 0.36, 0.28, 1.62, 0.5
 
 
-def hand_reward(x: dict, a, a_prev, flying_before, apex_before, gated: bool):
-    """R_t of SPEC §4 (+ the README's dense apex term) for the post-step state ``x``; returns
-    (terms, flying, apex, gates)."""
+def hand_flight(contact: torch.Tensor, h: torch.Tensor, before: tuple) -> tuple[tuple, torch.Tensor]:
+    """The jump rule written out: a flight is a run of steps with no foot on the ground; it is a
+    jump that lands (counted, R_peak) at the first contact after >= 5 airborne steps if the CoM
+    rose above h_thr during it. ``before`` = (airborne steps, flight apex, rose above h_thr)."""
+    air, apex, high = before
+    up = ~contact
+    start = up & (air == 0)
+    apex = torch.where(start, h, torch.where(up, torch.maximum(apex, h), apex))
+    landed = contact & (air >= 5) & high
+    high = torch.where(start, h > H_THR, high | (up & (h > H_THR)))
+    air = torch.where(contact, torch.zeros_like(air), air + 1)
+    return (air, apex, high), landed
+
+
+def hand_reward(x: dict, a, a_prev, contact, before: tuple, gated: bool):
+    """R_t of SPEC §4 (+ the README's dense apex term, paid only airborne) for the post-step
+    state ``x`` and foot contact ``contact``; returns (terms, flight state, gates)."""
     h, vz = x["h"], x["v_z"]
     v_thr = ALPHA * math.sqrt(2 * G_MOON * (H_CMD - H_STANCE))
     g = (h <= H_THR).float()
@@ -106,23 +120,23 @@ def hand_reward(x: dict, a, a_prev, flying_before, apex_before, gated: bool):
         w_to, w_fl, w_la = g * up, 1 - g, g * down
     else:
         w_to = w_fl = w_la = torch.ones_like(h)
-    flying = h > H_THR
-    ended = flying_before & ~flying
-    apex = torch.where(flying & ~flying_before, h, torch.where(flying, torch.maximum(apex_before, h), apex_before))
+    state, landed = hand_flight(contact, h, before)
+    airborne = ~contact
+    apex = state[1]
     ballistic = h + vz.clamp(min=0) ** 2 / (2 * G_MOON)
-    pred = torch.where(flying, torch.maximum(apex, ballistic), ballistic)
+    pred = torch.where(airborne, torch.maximum(apex, ballistic), ballistic)
     reg = W["c_torque"] * (x["tau"] ** 2).sum(-1) + W["c_action_rate"] * ((a - a_prev) ** 2).sum(-1) \
         + W["c_joint_vel"] * (x["qd"] ** 2).sum(-1)
     terms = {
         "velocity": S["velocity"] * torch.exp(-W["k_v"] * (x["v_body"][:, 0] - VX_CMD) ** 2),
         "regularization": -S["regularization"] * reg,
-        "peak": S["peak"] * ((apex - H_CMD).abs() <= W["delta_h_m"]).float() * ended.float(),
-        "apex": S["apex"] * w_fl * torch.exp(-(((pred - H_CMD) / W["apex_sigma_m"]) ** 2)),
+        "peak": S["peak"] * ((apex - H_CMD).abs() <= W["delta_h_m"]).float() * landed.float(),
+        "apex": S["apex"] * w_fl * airborne.float() * torch.exp(-(((pred - H_CMD) / W["apex_sigma_m"]) ** 2)),
         "takeoff": S["takeoff"] * w_to * torch.exp(-W["k_z"] * (vz - v_thr) ** 2),
         "flight": S["flight"] * w_fl * (-W["w_f"] * (x["roll"] ** 2 + x["pitch"] ** 2)),
         "land": S["land"] * w_la * (-vz ** 2 - W["w_h"] * x["foot_h"].clamp(min=0).amax(-1)),
     }
-    return terms, flying, apex, (w_to, w_fl, w_la)
+    return terms, state, (w_to, w_fl, w_la)
 
 
 @pytest.mark.parametrize("reward", ["phase", "no_phase"])
@@ -133,7 +147,7 @@ def test_step_reward_equals_the_hand_computed_R_t_through_takeoff_flight_and_lan
     gated = reward == "phase"
     for _ in range(30):  # settle on the ground
         env.step(torch.zeros(3, 12))
-    assert not env.in_flight.any()
+    assert env.foot_contact.any(-1).all()
     q, v = env.sim.qpos.clone(), env.sim.qvel.clone()
     com_off = float(env.sim.subtree_com[0, env.sim.trunk_body, 2] - q[0, 2])  # CoM below the base origin
     # world 0 near the ground, moving up fast (takeoff); world 1 in the air at h = 0.56 m rising
@@ -147,7 +161,7 @@ def test_step_reward_equals_the_hand_computed_R_t_through_takeoff_flight_and_lan
     v[2, 2] = -1.0
     env.sim.set_state(q, v)
     a_prev = torch.zeros(3, 12)
-    flying, apex = torch.zeros(3, dtype=torch.bool), torch.zeros(3)
+    flight = (torch.zeros(3, dtype=torch.long), torch.zeros(3), torch.zeros(3, dtype=torch.bool))
     paid_peak = torch.zeros(3)
     covered = torch.zeros(3, 3)  # (world, gate) ever active
     for t in range(75):
@@ -155,7 +169,8 @@ def test_step_reward_equals_the_hand_computed_R_t_through_takeoff_flight_and_lan
         _, rew, dones, _ = env.step(a)
         assert not dones.any(), f"a world ended at step {t}"
         x = raw(env)
-        terms, flying, apex, gates = hand_reward(x, a, a_prev, flying, apex, gated)
+        # contact as the simulator reports it (its detection is tested against the geometry below)
+        terms, flight, gates = hand_reward(x, a, a_prev, env.foot_contact.any(-1), flight, gated)
         for k, val in terms.items():
             torch.testing.assert_close(env.reward_terms[k], val, rtol=1e-4, atol=1e-5, msg=f"{k} at step {t}")
         torch.testing.assert_close(rew, sum(terms.values()), rtol=1e-4, atol=1e-5)
@@ -173,23 +188,40 @@ def test_step_reward_equals_the_hand_computed_R_t_through_takeoff_flight_and_lan
 
 
 # ------------------------------------------------------------------ 2. jumps and landings
-def test_air_drop_counts_its_landing_not_a_jump_and_judges_it_by_roll_and_pitch():
+def test_air_spawn_drop_is_no_jump_no_landing_and_unpaid_but_a_real_flight_lands_judged_by_roll_and_pitch():
     env = make_env("sim2real=none", *FIXED, "task.spawn.air_fraction=1.0", "task.spawn.xy_noise_m=0.0",
                    "task.domain_rand.friction_enabled=false", num_envs=3)
-    assert env.spawn_flight.all()
+    assert env.jump_state.spawn.all()
     x0 = raw(env)
     assert torch.allclose(x0["h"], torch.full((3,), H_CMD), atol=0.02)  # spawned at the apex of a jump to h_cmd
-    # world 1 rolled 0.4 rad, world 2 pitched 0.35 rad (both beyond the 0.25 rad tolerance)
+    # the spawn's drop: ~0.63 s of free fall from 0.3 m under 1.62 m/s^2, then standing
+    apex_paid = torch.zeros(3)
+    flight_paid = torch.zeros(3)
+    for t in range(60):
+        _, _, dones, _ = env.step(torch.zeros(3, 12))
+        assert not dones.any()
+        apex_paid += env.reward_terms["apex"].abs()
+        flight_paid += env.reward_terms["flight"].abs()
+    assert raw(env)["h"].max() < H_THR and env.foot_contact.any(-1).all()  # it has landed
+    assert env.jump_count.tolist() == [0, 0, 0] and env.landings.tolist() == [0, 0, 0]
+    assert apex_paid.tolist() == [0, 0, 0]  # R_apex pays no spawn drop ...
+    assert (flight_paid > 0).all()  # ... while the paper's flight term saw it (it is in the air: 1 - G = 1)
+    assert not env.jump_state.spawn.any()
+
+    # now a flight of the policy's: each world lifted to h_cmd from standing; world 1 rolled
+    # 0.4 rad, world 2 pitched 0.35 rad (both beyond the 0.25 rad tolerance)
     q = env.sim.qpos.clone()
+    q[:, 2] += H_CMD - raw(env)["h"]
     q[1, 3:7] = quat_from_roll_pitch(0.4, 0.0)
     q[2, 3:7] = quat_from_roll_pitch(0.0, 0.35)
-    env.sim.set_state(q, env.sim.qvel.clone())
+    env.sim.set_state(q, torch.zeros_like(env.sim.qvel))
     # the env's contact flags come from the collision detection of the last physics substep,
     # i.e. of the state one substep (sim.timestep) before the step's final positions: look there
     sub_dt = env.cfg.sim.timestep_s
     touchdown_step = torch.full((3,), -1)
     rp_at_touchdown = torch.zeros(3, 2)
     airborne = torch.zeros(3, dtype=torch.long)
+    apex_paid = torch.zeros(3)
     for t in range(60):
         _, _, dones, _ = env.step(torch.zeros(3, 12))
         assert not dones.any()
@@ -199,76 +231,93 @@ def test_air_drop_counts_its_landing_not_a_jump_and_judges_it_by_roll_and_pitch(
         touchdown_step = torch.where(first, torch.full_like(touchdown_step, t), touchdown_step)
         rp_at_touchdown[first] = torch.stack([x["roll"], x["pitch"]], -1)[first]
         airborne = torch.where(contact, torch.zeros_like(airborne), airborne + 1)
+        apex_paid += env.reward_terms["apex"]
         # the env counts the landing at the same step as the contact appears, never before
         torch.testing.assert_close(env.landings, (touchdown_step >= 0).float())
-    assert (touchdown_step > 20).all()  # ~0.63 s of free fall from 0.3 m under 1.62 m/s^2
-    assert env.jump_count.tolist() == [0, 0, 0]  # the spawn flight is not a jump of the policy's
+    assert (touchdown_step > 20).all()
+    assert env.jump_count.tolist() == [1, 1, 1]  # a real flight above h_thr: a jump
+    assert (apex_paid > 0).all()
     assert env.landing_successes.tolist() == [1, 0, 0]
     assert rp_at_touchdown[0].abs().max() < 0.05
     assert rp_at_touchdown[1, 0] > 0.3 and rp_at_touchdown[2, 1] > 0.3
     torch.testing.assert_close(env.touchdown_roll, rp_at_touchdown[:, 0], atol=1e-5, rtol=0)
     torch.testing.assert_close(env.touchdown_pitch, rp_at_touchdown[:, 1], atol=1e-5, rtol=0)
-    assert not env.spawn_flight.any()
+
+
+def test_rearing_on_the_hind_legs_is_no_flight_and_earns_no_apex():
+    """CoM above h_thr with the hind feet on the ground: the paper's G alone calls it flight."""
+    env = make_env("sim2real=none", *FIXED, "task.domain_rand.friction_enabled=false", num_envs=2)
+    ctrl = ScriptedController(env, ["rear", "rear"])
+    ctrl.reset(torch.ones(2, dtype=torch.bool))
+    reared = torch.zeros(2)
+    apex_paid_rearing = torch.zeros(2)
+    for _ in range(250):
+        _, _, dones, _ = env.step(ctrl())
+        rearing = (raw(env)["h"] > H_THR) & env.foot_contact.any(-1) & ~dones
+        reared += rearing.float()
+        apex_paid_rearing += torch.where(rearing, env.reward_terms["apex"].abs(), torch.zeros(2))
+        # a foot on the ground: no flight, so no touchdown can be counted at the next contact
+        assert (env.jump_state.air_steps[rearing] == 0).all()
+    assert (reared >= 10).all(), reared  # it does rear above h_thr
+    assert apex_paid_rearing.tolist() == [0, 0]
 
 
 def test_scripted_hops_are_counted_as_jumps_with_their_apex_and_landings():
     env = make_env("sim2real=none", *FIXED, "task.domain_rand.friction_enabled=false", num_envs=2)
     ctrl = ScriptedController(env, ["pronk", "pronk"])
     ctrl.reset(torch.ones(2, dtype=torch.bool))
-    flying = torch.zeros(2, dtype=torch.bool)
-    had_flight = torch.zeros(2, dtype=torch.bool)
-    apex = torch.zeros(2)
-    airborne = torch.zeros(2, dtype=torch.long)
-    jumps, err, landings, good = torch.zeros(2), torch.zeros(2), torch.zeros(2), torch.zeros(2)
+    sub_dt = env.cfg.sim.timestep_s
+    flight = (torch.zeros(2, dtype=torch.long), torch.zeros(2), torch.zeros(2, dtype=torch.bool))
+    jumps, err, good = torch.zeros(2), torch.zeros(2), torch.zeros(2)
     for t in range(350):
         _, _, dones, _ = env.step(ctrl())
         assert not dones.any()
         x = raw(env)
-        now = x["h"] > H_THR
-        apex = torch.where(now & ~flying, x["h"], torch.where(now, torch.maximum(apex, x["h"]), apex))
-        ended = flying & ~now
-        jumps += ended.float()
-        err += torch.where(ended, (apex - H_CMD).abs(), torch.zeros(2))
-        flying = now
-        had_flight |= now
-        contact = touching(env, x["foot_h"]).any(-1)
-        td = contact & (airborne >= 5) & had_flight
-        had_flight &= ~td
-        landings += td.float()
-        good += (td & (x["roll"].abs() <= 0.25) & (x["pitch"].abs() <= 0.25)).float()
-        airborne = torch.where(contact, torch.zeros_like(airborne), airborne + 1)
+        # foot contact from the geometry (as the last substep's collision detection saw it)
+        contact = touching(env, x["foot_h"] - sub_dt * env.sim.qvel[:, 2:3]).any(-1)
+        flight, landed = hand_flight(contact, x["h"], flight)
+        jumps += landed.float()
+        err += torch.where(landed, (flight[1] - H_CMD).abs(), torch.zeros(2))
+        good += (landed & (x["roll"].abs() <= 0.25) & (x["pitch"].abs() <= 0.25)).float()
     assert (jumps >= 3).all(), jumps  # real hops
     assert env.jump_count.tolist() == jumps.tolist()
     torch.testing.assert_close(env.apex_err_sum, err, atol=1e-5, rtol=0)
-    assert env.landings.tolist() == landings.tolist()
+    assert env.landings.tolist() == jumps.tolist()  # every jump ends in a landing, and only jumps do
     assert env.landing_successes.tolist() == good.tolist()
 
 
 # ------------------------------------------------------------------ 3. the curriculum, in the env
-def test_curriculum_promotes_a_world_that_lands_and_survives_and_demotes_one_that_falls():
-    env = make_env("sim2real=none", *FIXED, "task.episode_length_s=1.5", "task.spawn.air_fraction=1.0",
-                   "task.commands.h_cmd_range_m=[0.5,0.5]", "terrain.num_rows=3", "terrain.num_cols=2",
+def test_curriculum_promotes_a_world_that_pronks_and_demotes_one_that_stands_after_its_spawn_drop_or_falls():
+    env = make_env("sim2real=none", *FIXED, "task.episode_length_s=4.0", "task.spawn.air_fraction=0.0", "terrain.num_rows=3", "terrain.num_cols=3",
+                   "terrain.curriculum.promote_min_jumps=2",
                    "~terrain.proportions", "+terrain.proportions={pure_flat:1}", "task.domain_rand.friction_enabled=false",
-                   num_envs=2, terrain="curriculum")
+                   num_envs=3, terrain="curriculum")
     cur = env.curriculum
     cur.levels[:] = 1
-    env.reset()
-    # world 1: upside down on the ground (falls at once); world 0 drops from the air and stands
+    # world 1 stands after dropping from the air (the spawn's drop: no jump, no landing)
+    env.cfg.spawn.air_fraction = 1.0
+    env._reset(torch.tensor([False, True, False]))
+    env.cfg.spawn.air_fraction = 0.0
+    assert env.jump_state.spawn.tolist() == [False, True, False]
+    # world 2: upside down on the ground (falls at once); world 0 pronks
     q = env.sim.qpos.clone()
-    q[1, 3:7] = torch.tensor([0.0, 1.0, 0.0, 0.0])
-    q[1, 2] = float(env.sim.heights.height_at(q[1:2, :2])[0]) + 0.1
+    q[2, 3:7] = torch.tensor([0.0, 1.0, 0.0, 0.0])
+    q[2, 2] = float(env.sim.heights.height_at(q[2:3, :2])[0]) + 0.1
     env.sim.set_state(q, env.sim.qvel.clone())
-    _, _, dones, _ = env.step(torch.zeros(2, 12))
-    assert dones.tolist() == [False, True]
-    assert cur.levels.tolist() == [1, 0]  # demoted on a fall
+    ctrl = ScriptedController(env, ["pronk", "stand", "stand"])
+    ctrl.reset(torch.ones(3, dtype=torch.bool))
+    _, _, dones, _ = env.step(ctrl())
+    assert dones.tolist() == [False, False, True]
+    assert cur.levels.tolist() == [1, 1, 0]  # demoted on a fall
     while True:
-        _, _, dones, extras = env.step(torch.zeros(2, 12))
+        _, _, dones, extras = env.step(ctrl())
         if dones[0]:
             break
-    assert extras["time_outs"][0]
+    assert dones[:2].tolist() == [True, True] and extras["time_outs"][:2].tolist() == [True, True], (dones, extras, env.alive_steps, env.last_episode["jumps"])
     last = env.last_episode
-    assert last["landings"][0] == 1 and last["landing_success"][0] == 1.0
-    assert cur.levels[0] == 2  # promoted: survived the whole episode and landed well
+    assert last["jumps"][0] >= 2 and last["landing_success"][0] >= 0.8
+    assert last["jumps"][1] == 0 and last["landings"][1] == 0  # the spawn's drop is no landing
+    assert cur.levels[:2].tolist() == [2, 0]  # the pronk is promoted; standing is sent down
     # and it was respawned on its new patch: row 2 of its column, within the spawn noise
     origin = cur.patch_origins[2, cur.cols[0]]
     assert (env.sim.qpos[0, :2] - origin[:2]).abs().max() <= env.cfg.spawn.xy_noise_m + 1e-5

@@ -184,6 +184,7 @@ def test_onnx_equals_the_torch_actor_on_env_observations(exported, warp_env):
 # --- bookkeeping: the same jump / landing counts as the env --------------------------------
 def test_bookkeeping_counts_jumps_and_landings_like_the_env():
     from dhim.deploy.mujoco_runtime import Bookkeeping
+    from dhim.envs.jumps import JumpState
     from dhim.envs.lunar_pronk import LunarPronkEnv
 
     rng = np.random.default_rng(0)
@@ -203,10 +204,11 @@ def test_bookkeeping_counts_jumps_and_landings_like_the_env():
     ns = SimpleNamespace(
         h_thr_m=h_thr, cfg=SimpleNamespace(reward=SimpleNamespace(h_thr_m=h_thr),
                             landing=SimpleNamespace(min_air_steps=5, roll_pitch_tol_rad=0.25)),
-        in_flight=torch.zeros(1, dtype=torch.bool), apex_h=torch.zeros(1), spawn_flight=torch.zeros(1, dtype=torch.bool),
+        jump_state=JumpState(torch.zeros(1, dtype=torch.long), torch.zeros(1), torch.zeros(1, dtype=torch.bool),
+                             torch.zeros(1, dtype=torch.bool)),
         jump_count=torch.zeros(1), apex_err_sum=torch.zeros(1), h_cmd=torch.full((1,), h_cmd),
-        jumped=torch.zeros(1, dtype=torch.bool), air_steps=torch.zeros(1, dtype=torch.long), landings=torch.zeros(1),
-        landing_successes=torch.zeros(1), touchdown_roll=torch.zeros(1), touchdown_pitch=torch.zeros(1))
+        landings=torch.zeros(1), landing_successes=torch.zeros(1), touchdown_roll=torch.zeros(1),
+        touchdown_pitch=torch.zeros(1))
     book = Bookkeeping(h_thr, 5, 0.25)
     for k in range(T):
         ns.com_height = torch.tensor([h[k]], dtype=torch.float32)

@@ -44,5 +44,6 @@ curriculum:
   max_init_level: 3         # initial levels uniform in [0, 3]
   promote_survival_frac: 0.9
   promote_landing_success: 0.8
+  promote_min_jumps: 8      # landed jumps an episode needs to promote (none: demoted)
   demote_survival_frac: 0.5
   demote_landing_success: 0.5

@@ -4,13 +4,13 @@
 not import the warp env), applies the policy's actions as PD joint targets held for
 ``decimation`` physics steps (the model's position actuators evaluate the PD law at every
 step; their gains are checked against the JSON), and keeps the same episode bookkeeping as the
-training env for the Table-I metrics: jumps (CoM above h_thr), touchdowns (first foot contact
-after >= min_air_steps airborne steps of a jump), landing success (|roll|, |pitch| within the
-tolerance at touchdown), terminations (trunk/thigh on the terrain, tilt, non-finite state),
+training env for the Table-I metrics: jumps and their landings (dhim/envs/jumps.py: a flight of
+>= min_air_steps steps with no foot down that rises above h_thr, counted at its touchdown),
+landing success (|roll|, |pitch| within the tolerance at touchdown), terminations (trunk/thigh on the terrain, tilt, non-finite state),
 time-out, and the estimator's error against the true base velocity and CoM height.
 
 No torch here: mujoco, onnxruntime and numpy (plus dhim's model and terrain builders, which
-build the same MjModel and heightfield as training).
+build the same MjModel and heightfield as training, and the jump rule, which runs on numpy).
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ import mujoco
 import numpy as np
 
 from dhim.deploy.spec import ESTIMATE_NAMES, load_spec
+from dhim.envs.jumps import JumpState, jump_step
 from dhim.sim.model import TERRAIN_GEOM, TERRAIN_GROUP
 
 # ---------------------------------------------------------------------------------------------
@@ -357,36 +358,27 @@ class MujocoRuntime:
 
 @dataclass
 class Bookkeeping:
-    """The env's jump/landing counters for one episode (dhim/envs/lunar_pronk.py, _update_jumps)."""
+    """The env's jump/landing counters for one episode: the same rule (dhim.envs.jumps.jump_step)
+    on numpy 0-d arrays. Evaluation spawns on the ground, so no flight is the spawn's."""
 
     h_thr: float
     min_air_steps: int
     tol: float
-    in_flight: bool = False
-    jumped: bool = False
-    apex: float = 0.0
-    air_steps: int = 0
+    state: JumpState = field(default_factory=lambda: JumpState(np.asarray(0), np.asarray(0.0), np.asarray(False),
+                                                               np.asarray(False)))
     jumps: int = 0
     apex_err_sum: float = 0.0
     landings: int = 0
     landing_successes: int = 0
 
     def step(self, h: float, h_cmd: float, any_contact: bool, roll: float, pitch: float) -> None:
-        flying = h > self.h_thr
-        if flying and not self.in_flight:
-            self.apex = h
-        elif flying:
-            self.apex = max(self.apex, h)
-        if not flying and self.in_flight:  # a jump ended
+        self.state, touchdown = jump_step(self.state, np.asarray(h), np.asarray(bool(any_contact)), self.h_thr,
+                                          self.min_air_steps, np)
+        if touchdown:
             self.jumps += 1
-            self.apex_err_sum += abs(self.apex - h_cmd)
-        self.in_flight = flying
-        self.jumped = self.jumped or self.in_flight
-        if any_contact and self.air_steps >= self.min_air_steps and self.jumped:
-            self.jumped = False
+            self.apex_err_sum += abs(float(self.state.apex) - h_cmd)
             self.landings += 1
             self.landing_successes += int(abs(roll) <= self.tol and abs(pitch) <= self.tol)
-        self.air_steps = 0 if any_contact else self.air_steps + 1
 
 
 @dataclass

@@ -20,6 +20,7 @@ import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
+from dhim.envs import jumps as J
 from dhim.envs import rewards as R
 from dhim.envs.config import EnvCfg, derived_heights
 from dhim.envs.math_utils import heading, quat_rotate, quat_rotate_inverse, yaw_quat
@@ -111,16 +112,13 @@ class LunarPronkEnv(VecEnv):
         self.disturb_steps = z(n, dtype=torch.long)
         self.prev_w_takeoff = z(n)
         self.prev_w_land = z(n)
-        # jump bookkeeping
-        self.in_flight = z(n, dtype=torch.bool)
-        #: the episode began in the air (spawn.air_fraction) and this is still that first flight:
-        #: not a jump of the policy's, so neither counted nor paid R_peak (its landing counts)
-        self.spawn_flight = z(n, dtype=torch.bool)
-        self.jumped = z(n, dtype=torch.bool)
-        self.apex_h = z(n)
+        # jump bookkeeping (dhim/envs/jumps.py: a jump is a real flight of the policy's)
+        #: the flight state: airborne steps, apex, whether it rose above h_thr, whether it is the
+        #: drop after an air spawn (spawn.air_fraction: not the policy's, neither counted nor paid)
+        self.jump_state = J.JumpState(z(n, dtype=torch.long), z(n), z(n, dtype=torch.bool), z(n, dtype=torch.bool))
+        self.last_jump_ended = z(n, dtype=torch.bool)  #: a jump landed at the last step
         self.jump_count = z(n)
         self.apex_err_sum = z(n)
-        self.air_steps = z(n, dtype=torch.long)
         self.landings = z(n)
         self.landing_successes = z(n)
         self.touchdown_roll = z(n)
@@ -301,26 +299,32 @@ class LunarPronkEnv(VecEnv):
 
     # ------------------------------------------------------------------ jumps
     def _update_jumps(self):
-        self.in_flight, self.apex_h, jump_ended = R.jump_tracker_step(
-            self.in_flight, self.apex_h, self.com_height, self.h_thr_m)
-        jump_ended = jump_ended & ~self.spawn_flight
-        self.spawn_flight = self.spawn_flight & self.in_flight
-        self.jump_count = self.jump_count + jump_ended.float()
-        self.apex_err_sum = self.apex_err_sum + torch.where(jump_ended, (self.apex_h - self.h_cmd).abs(), torch.zeros_like(self.apex_h))
-
-        any_contact = self.foot_contact.any(-1)
-        self.jumped = self.jumped | self.in_flight  # a landing ends a jump flight (h above h_thr)
-        touchdown = any_contact & (self.air_steps >= self.cfg.landing.min_air_steps) & self.jumped
-        self.jumped = self.jumped & ~touchdown
-        self.air_steps = torch.where(any_contact, torch.zeros_like(self.air_steps), self.air_steps + 1)
+        """The jump rule of dhim/envs/jumps.py on this step's state. Returns (touchdown,
+        touchdown, landing_ok): a jump ends at its touchdown, where it is counted, its apex
+        scored and its landing judged by roll and pitch."""
+        self.jump_state, touchdown = J.jump_step(self.jump_state, self.com_height, self.foot_contact.any(-1),
+                                                 self.h_thr_m, self.cfg.landing.min_air_steps, torch)
+        apex = self.jump_state.apex
+        self.jump_count = self.jump_count + touchdown.float()
+        self.apex_err_sum = self.apex_err_sum + torch.where(touchdown, (apex - self.h_cmd).abs(), torch.zeros_like(apex))
         tol = self.cfg.landing.roll_pitch_tol_rad
         landing_ok = touchdown & (self.roll.abs() <= tol) & (self.pitch.abs() <= tol)
         self.landings = self.landings + touchdown.float()
         self.landing_successes = self.landing_successes + landing_ok.float()
         self.touchdown_roll = torch.where(touchdown, self.roll, self.touchdown_roll)
         self.touchdown_pitch = torch.where(touchdown, self.pitch, self.touchdown_pitch)
-        self.last_jump_ended = jump_ended  # play.py marks jump cycles with it
-        return jump_ended, touchdown, landing_ok
+        self.last_jump_ended = touchdown  # play.py marks jump cycles with it
+        return touchdown, touchdown, landing_ok
+
+    @property
+    def apex_h(self) -> torch.Tensor:
+        """(N,) the highest CoM height of the current (or last) flight [m]."""
+        return self.jump_state.apex
+
+    @property
+    def policy_airborne(self) -> torch.Tensor:
+        """(N,) bool: no foot on the ground and not the spawn's drop (what R_apex pays)."""
+        return J.policy_airborne(self.jump_state)
 
     # ------------------------------------------------------------------ reward
     def phase(self) -> R.Phase:
@@ -398,6 +402,7 @@ class LunarPronkEnv(VecEnv):
         stats.update({
             "survival_s": surv_s, "episode_s": ep_s, "time_out": time_out.float(), "jumps": self.jump_count,
             "landing_success": landing_rate, "peak_height_error_m": apex_err,
+            "jumped": (self.jump_count > 0).float(),  # the share of episodes with a landed jump
         })
         valid = {"landing_success": self.landings > 0, "peak_height_error_m": self.jump_count > 0}
         self.last_episode = dict(stats, done=dones, landings=self.landings, landing_successes=self.landing_successes,
@@ -405,7 +410,7 @@ class LunarPronkEnv(VecEnv):
         if self.curriculum is not None:
             stats["terrain_level"] = self.curriculum.levels.float()
             ls = torch.where(self.landings > 0, landing_rate, torch.full_like(landing_rate, float("nan")))
-            self.curriculum.update(dones, surv_s, self.cfg.episode_length_s, ls)
+            self.curriculum.update(dones, surv_s, self.cfg.episode_length_s, ls, self.jump_count)
         if self.episode_extras == "accumulate":
             for k, v in stats.items():
                 m = dones & valid.get(k, dones)
@@ -493,13 +498,12 @@ class LunarPronkEnv(VecEnv):
         self.last_actions = torch.where(m1, torch.zeros_like(self.last_actions), self.last_actions)
         self.disturb_steps = torch.where(mask, torch.zeros_like(self.disturb_steps), self.disturb_steps)
         self.disturb_force = torch.where(m1, torch.zeros_like(self.disturb_force), self.disturb_force)
-        for name in ("jump_count", "apex_err_sum", "landings", "landing_successes", "apex_h",
+        for name in ("jump_count", "apex_err_sum", "landings", "landing_successes",
                      "prev_w_takeoff", "prev_w_land", "touchdown_roll", "touchdown_pitch"):
             setattr(self, name, torch.where(mask, zero, getattr(self, name)))
-        self.in_flight = self.in_flight & ~mask
-        self.spawn_flight = torch.where(mask, air, self.spawn_flight)
-        self.jumped = self.jumped & ~mask
-        self.air_steps = torch.where(mask, torch.zeros_like(self.air_steps), self.air_steps)
+        js = self.jump_state
+        self.jump_state = J.JumpState(torch.where(mask, torch.zeros_like(js.air_steps), js.air_steps),
+                                      torch.where(mask, zero, js.apex), js.high & ~mask, torch.where(mask, air, js.spawn))
         for k in self.episode_sums:
             self.episode_sums[k] = torch.where(mask, zero, self.episode_sums[k])
         self._update_state()

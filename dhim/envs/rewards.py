@@ -68,7 +68,8 @@ def regularization(torques: torch.Tensor, action: torch.Tensor, last_action: tor
 
 
 def peak_bonus(apex_h: torch.Tensor, h_cmd: torch.Tensor, delta_h: float, jump_ended: torch.Tensor) -> torch.Tensor:
-    """R_peak = 1[|max h over the jump - h_cmd| <= delta_h], paid only at the step a jump ends."""
+    """R_peak = 1[|max h over the jump - h_cmd| <= delta_h], paid only at the step a jump ends
+    (its touchdown, dhim/envs/jumps.py)."""
     hit = ((apex_h - h_cmd).abs() <= delta_h).float()
     return hit * jump_ended.float()
 
@@ -77,7 +78,7 @@ def predicted_apex(h: torch.Tensor, v_z: torch.Tensor, in_flight: torch.Tensor, 
                    g: torch.Tensor) -> torch.Tensor:
     """The apex height of the current flight, known from the first airborne step: the ballistic
     apex h + max(v_z, 0)^2 / (2 g) (g: this world's gravity), and on the way down the highest h
-    seen in this flight. Not in flight: the ballistic apex of the current state."""
+    seen in this flight (``apex_so_far``). Not in flight: the ballistic apex of the current state."""
     ballistic = h + v_z.clamp(min=0.0).square() / (2.0 * g)
     return torch.where(in_flight, torch.maximum(apex_so_far, ballistic), ballistic)
 
@@ -111,18 +112,6 @@ def roll_pitch_from_quat(q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
 
 
 
-def jump_tracker_step(in_flight: torch.Tensor, apex_h: torch.Tensor, h: torch.Tensor, h_thr: float):
-    """One step of jump bookkeeping from the CoM height alone, as the reward's gates see it:
-    a jump starts when h rises above h_thr and ends when it comes back to h <= h_thr.
-    Returns (in_flight, apex_h, jump_ended): apex_h is the max h of the current (or just
-    ended) flight; jump_ended is True only at the step the robot is near the ground again."""
-    flying = h > h_thr
-    start = flying & ~in_flight
-    apex = torch.where(start, h, torch.where(flying, torch.maximum(apex_h, h), apex_h))
-    jump_ended = ~flying & in_flight
-    return flying, apex, jump_ended
-
-
 # ====================================================================== the terms by name
 class RewardContext(NamedTuple):
     """What a reward term reads at one step."""
@@ -133,7 +122,7 @@ class RewardContext(NamedTuple):
     w_takeoff: torch.Tensor  #: the stage gates G I_up, 1 - G, G I_down (all 1 when reward.gated is false)
     w_flight: torch.Tensor
     w_land: torch.Tensor
-    jump_ended: torch.Tensor  #: (N,) bool: a jump ended at this step (R_peak is paid)
+    jump_ended: torch.Tensor  #: (N,) bool: a jump landed at this step (R_peak is paid; dhim/envs/jumps.py)
     terminated: torch.Tensor  #: (N,) bool: a failure ends the episode at this step (not a time-out)
 
 
@@ -177,10 +166,15 @@ def _peak(c: RewardContext) -> torch.Tensor:
 
 @term("apex")
 def _apex(c: RewardContext) -> torch.Tensor:
-    """Ours: w_flight exp(-((apex - h_cmd) / sigma)^2), the dense companion of R_peak."""
+    """Ours: w_flight 1[airborne] exp(-((apex - h_cmd) / sigma)^2), the dense companion of R_peak,
+    paid only in a real flight: no foot on the ground and not the drop after an air spawn
+    (dhim/envs/jumps.py). Gated by w_flight = 1 - G alone, rearing on the hind legs (CoM above
+    h_thr, feet down) would be paid as a flight. ``reward.gated=false`` sets w_flight to 1 and
+    keeps the airborne condition: it belongs to this term, not to the paper's phase gates."""
     e = c.env
-    apex = predicted_apex(e.com_height, e.v_z, e.in_flight, e.apex_h, e.gravity_mps2)
-    return c.w_flight * apex_tracking(apex, e.h_cmd, c.cfg.apex_sigma_m)
+    airborne = e.policy_airborne
+    apex = predicted_apex(e.com_height, e.v_z, airborne, e.apex_h, e.gravity_mps2)
+    return c.w_flight * airborne.float() * apex_tracking(apex, e.h_cmd, c.cfg.apex_sigma_m)
 
 
 @term("takeoff")

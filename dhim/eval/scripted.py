@@ -10,8 +10,13 @@ term by term:
 - ``shuffle``: a trot in place, diagonal leg pairs stepping at 2 Hz (feet never all in the air);
 - ``bob``: crouch and extend all legs together at 2 Hz without leaving the ground (farms the
   takeoff/landing gates near the ground, if they pay);
+- ``rear``: rearing on the hind legs, a 1.6 s cycle: the front legs load and push the trunk
+  up, then tuck while the hind legs extend; the trunk pitches up to 0.4-0.6 rad and the CoM
+  rises above h_thr with the hind feet on the ground (the paper's G alone calls that a
+  flight); now and then the push throws it off the ground altogether;
 - ``pronk``: a feedback-timed pronk: on touchdown crouch, then extend all legs at once, hold the
-  nominal pose through the flight; the extension is scaled to reach about h_cmd.
+  nominal pose through the flight; the push-off follows h_cmd: its extension starts from a
+  calibrated guess for h_cmd and is corrected after every landing by the apex error.
 
 Every world gets the same command (v_x^cmd, h_cmd) and starts on the ground. Actions are
 joint-target offsets in the policy's units (q* = q_bar + action_scale * a).
@@ -24,11 +29,17 @@ import math
 
 import torch
 
-BEHAVIOURS = ("stand", "shuffle", "bob", "pronk")
+BEHAVIOURS = ("stand", "shuffle", "bob", "rear", "pronk")
 
 # joint offsets [rad] of the scripted poses, per leg (hip, thigh, calf); legs FR, FL, RR, RL
 _CROUCH = (0.0, 0.4, -0.5)
 _EXTEND = (0.0, -0.2, 0.35)
+_TUCK = (0.0, 0.6, -0.9)  # a front leg lifted off the ground (rear)
+
+#: the push-off's extension scale for h_cmd: EXTEND_AT_575 at h_cmd 0.575 m, + 1 per APEX_PER_SCALE_M
+#: of apex (measured on the plane: scale 0.6 -> ~0.58 m, 1.0 -> ~0.7 m); each landing then
+#: corrects the scale by PUSH_GAIN per metre of apex error
+EXTEND_AT_575, APEX_PER_SCALE_M, PUSH_GAIN = 0.6, 0.31, 1.5
 
 
 def _pose(offsets: tuple[float, float, float], legs: tuple[int, ...] = (0, 1, 2, 3)) -> torch.Tensor:
@@ -40,9 +51,10 @@ def _pose(offsets: tuple[float, float, float], legs: tuple[int, ...] = (0, 1, 2,
 
 class ScriptedController:
     """Actions (N, 12) for ``behaviour`` in each world: ``behaviours`` is a list of names, one
-    per world. ``extend_scale`` scales the pronk's push-off pose (1.0: a ~0.7 m apex)."""
+    per world. ``extend_scale`` scales the pronk's push-off pose (1.0: a ~0.7 m apex); None: from
+    each world's h_cmd, corrected after every landing (``follow_h_cmd``)."""
 
-    def __init__(self, env, behaviours: list[str], extend_scale: float = 0.6, stand_s: float = 0.5,
+    def __init__(self, env, behaviours: list[str], extend_scale: float | None = None, stand_s: float = 0.5,
                  rear_scale: float = 1.6):
         bad = sorted(set(behaviours) - set(BEHAVIOURS))
         if bad:
@@ -54,8 +66,16 @@ class ScriptedController:
         self.kind = torch.tensor([BEHAVIOURS.index(b) for b in behaviours], device=dev)
         self.scale = 1.0 / env.cfg.action_scale
         self.crouch = _pose(_CROUCH).to(dev) * self.scale
-        ext = tuple(extend_scale * x for x in _EXTEND)
-        self.extend = (_pose(ext, (0, 1)) + _pose(tuple(rear_scale * x for x in ext), (2, 3))).to(dev) * self.scale
+        #: the push-off pose at scale 1 (front legs; the rear ones rear_scale times as far)
+        self.extend_unit = (_pose(_EXTEND, (0, 1)) + _pose(tuple(rear_scale * x for x in _EXTEND), (2, 3))).to(dev) * self.scale
+        n = env.num_envs
+        self.follow_h_cmd = extend_scale is None
+        guess = EXTEND_AT_575 + (env.h_cmd - 0.575) / APEX_PER_SCALE_M
+        self.extend_scale = guess.clamp(0.2, 1.3) if self.follow_h_cmd else torch.full((n,), float(extend_scale), device=dev)
+        # rear: hind legs extended, front legs push then tuck
+        self.rear_load = _pose(_CROUCH, (0, 1)).to(dev) * self.scale
+        self.rear_push = _pose(tuple(0.5 * x for x in _EXTEND), (0, 1)).to(dev) * self.scale
+        self.rear_tuck = (_pose(_TUCK, (0, 1)) + _pose(_EXTEND, (2, 3))).to(dev) * self.scale
         self.bob_low = 0.5 * self.crouch
         lift = (0.0, 0.3, -0.6)
         self.trot_a = _pose(lift, (0, 3)).to(dev) * self.scale  # FR + RL swing
@@ -76,20 +96,28 @@ class ScriptedController:
 
     def __call__(self) -> torch.Tensor:
         env, n = self.env, self.env.num_envs
+        if self.follow_h_cmd:  # a jump landed at the last step: correct the push-off by its apex error
+            err = env.h_cmd - env.apex_h
+            self.extend_scale = torch.where(env.last_jump_ended, (self.extend_scale + PUSH_GAIN * err).clamp(0.2, 1.3),
+                                            self.extend_scale)
         contact = env.foot_contact.any(-1)
         # pronk: a touchdown after >= 5 airborne steps restarts the crouch/extend cycle
         touchdown = contact & (self.airborne >= 5)
         self.airborne = torch.where(contact, torch.zeros_like(self.airborne), self.airborne + 1)
         self.since_touchdown = torch.where(touchdown, torch.zeros_like(self.since_touchdown), self.since_touchdown + 1)
         k = self.since_touchdown.unsqueeze(-1)
+        extend = self.extend_scale.unsqueeze(-1) * self.extend_unit
         pronk = torch.where((k >= 0) & (k < self.crouch_steps), self.crouch,
                             torch.where((k >= self.crouch_steps) & (k < self.crouch_steps + self.extend_steps),
-                                        self.extend, torch.zeros_like(self.crouch)))
+                                        extend, torch.zeros_like(self.crouch)))
+        # rear: a 1.6 s cycle: load the front legs, push them straight, tuck them while the trunk tips back
+        c = (self.t % 80).unsqueeze(-1)
+        rear = torch.where(c < 15, self.rear_load, torch.where(c < 22, self.rear_push, self.rear_tuck))
         phase = (2.0 * math.pi * 2.0 * self.t.float() * env.dt).unsqueeze(-1)  # 2 Hz
         bob = self.bob_low * (0.5 - 0.5 * torch.cos(phase))
         shuffle = torch.where(torch.sin(phase) > 0, self.trot_a, self.trot_b) * torch.sin(phase).abs()
         stand = torch.zeros(n, 12, device=env.device)
-        out = torch.stack([stand, shuffle, bob, pronk], 0)  # (4, N, 12) in BEHAVIOURS order
+        out = torch.stack([stand, shuffle, bob, rear, pronk], 0)  # (5, N, 12) in BEHAVIOURS order
         self.t = self.t + 1
         return out.gather(0, self.kind.view(1, n, 1).expand(1, n, 12)).squeeze(0)
 
@@ -112,8 +140,13 @@ def scripted_env_cfg(env_cfg, num_envs: int, vx_cmd: float, h_cmd: float, second
     )
 
 
+#: the command grid the reward is checked over (tests/test_reward_behaviours.py, README)
+GRID_H_CMD_M = (0.5, 0.575, 0.65)
+GRID_VX_CMD_MPS = (0.0, 0.5)
+
+
 def run_behaviours(env_cfg, worlds_per_behaviour: int = 2, vx_cmd: float = 0.0, h_cmd: float = 0.575,
-                   seconds: float = 10.0, extend_scale: float = 0.6, device: str = "cpu",
+                   seconds: float = 10.0, extend_scale: float | None = None, device: str = "cpu",
                    behaviours: tuple[str, ...] = BEHAVIOURS) -> dict[str, dict[str, float]]:
     """Run each behaviour in ``worlds_per_behaviour`` worlds for one episode of ``seconds``.
 
@@ -121,11 +154,24 @@ def run_behaviours(env_cfg, worlds_per_behaviour: int = 2, vx_cmd: float = 0.0, 
     "survived_s", "landing_success"}}, means over that behaviour's worlds. A world that falls
     keeps what it earned until then (its return per second counts the whole episode time).
     """
+    grid = run_grid(env_cfg, [(vx_cmd, h_cmd)], worlds_per_behaviour, seconds, extend_scale, device, behaviours)
+    return grid[(vx_cmd, h_cmd)]
+
+
+def run_grid(env_cfg, commands: list[tuple[float, float]], worlds_per_behaviour: int = 2, seconds: float = 10.0,
+             extend_scale: float | None = None, device: str = "cpu", behaviours: tuple[str, ...] = BEHAVIOURS
+             ) -> dict[tuple[float, float], dict[str, dict[str, float]]]:
+    """``run_behaviours`` for every command (v_x^cmd, h_cmd) of ``commands`` at once, in one env
+    (one world per command x behaviour x repeat): {command: {behaviour: results}}."""
     from dhim.envs.lunar_pronk import LunarPronkEnv
 
-    names = [b for b in behaviours for _ in range(worlds_per_behaviour)]
-    cfg = scripted_env_cfg(env_cfg, len(names), vx_cmd, h_cmd, seconds)
+    cells = [(c, b) for c in commands for b in behaviours for _ in range(worlds_per_behaviour)]
+    names = [b for _, b in cells]
+    cfg = scripted_env_cfg(env_cfg, len(cells), commands[0][0], commands[0][1], seconds)
     env = LunarPronkEnv(cfg, device=device, episode_extras="accumulate")
+    env.fixed_vx_cmd = torch.tensor([c[0] for c, _ in cells], device=env.device)
+    env.fixed_h_cmd = torch.tensor([c[1] for c, _ in cells], device=env.device)
+    env.reset()
     ctrl = ScriptedController(env, names, extend_scale=extend_scale)
     n = env.num_envs
     ctrl.reset(torch.ones(n, dtype=torch.bool, device=env.device))
@@ -156,17 +202,19 @@ def run_behaviours(env_cfg, worlds_per_behaviour: int = 2, vx_cmd: float = 0.0, 
             if not bool(alive.any()):
                 break
     seconds_run = steps * env.dt
-    out = {}
-    for b in behaviours:
-        m = torch.tensor([x == b for x in names], device=env.device)
-        j = float(jumps[m].sum())
-        res = {"return_per_s": float(total[m].mean()) / seconds_run}
-        res.update({f"rew_{k}": float(v[m].mean()) / seconds_run for k, v in sums.items()})
-        res.update({
-            "jumps": float(jumps[m].mean()),
-            "apex_err_m": float(apex_err[m].sum()) / j if j > 0 else float("nan"),
-            "landing_success": float(good[m].sum() / landings[m].sum()) if float(landings[m].sum()) > 0 else float("nan"),
-            "survived_s": float(survived[m].mean()),
-        })
-        out[b] = res
+    out: dict = {}
+    for c in commands:
+        out[c] = {}
+        for b in behaviours:
+            m = torch.tensor([cc == c and x == b for cc, x in cells], device=env.device)
+            j = float(jumps[m].sum())
+            res = {"return_per_s": float(total[m].mean()) / seconds_run}
+            res.update({f"rew_{k}": float(v[m].mean()) / seconds_run for k, v in sums.items()})
+            res.update({
+                "jumps": float(jumps[m].mean()),
+                "apex_err_m": float(apex_err[m].sum()) / j if j > 0 else float("nan"),
+                "landing_success": float(good[m].sum() / landings[m].sum()) if float(landings[m].sum()) > 0 else float("nan"),
+                "survived_s": float(survived[m].mean()),
+            })
+            out[c][b] = res
     return out

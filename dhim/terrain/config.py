@@ -84,21 +84,26 @@ def _is_multiple(length: float, cell: float) -> bool:
 
 @dataclass
 class CurriculumCfg:
-    """Promotion / demotion of each env's terrain level from how its episode went.
+    """Promotion / demotion of each env's terrain level from how its episode went: by its jumps
+    that landed (dhim/envs/jumps.py), not by surviving — standing still survives every level.
 
     Episodes last up to 20 s; a timeout ends them at exactly the maximum, so any survival
     threshold below 1 separates "survived" from "fell". The landing-success rate is the share
-    of touchdowns with roll and pitch inside the landing tolerance (dhim/eval).
+    of a jump's touchdowns with roll and pitch inside the landing tolerance; the drop after an
+    air spawn is no jump and no landing. An episode without a landed jump has landing success
+    0 here: it is demoted, so a policy that never jumps cannot climb the grid.
     """
 
     max_init_level: int = 3  # initial levels uniform in [0, min(max_init_level, num_rows - 1)]
     promote_survival_frac: float = 0.9  # promote if survival >= 0.9 * max episode ...
-    promote_landing_success: float = 0.8  # ... and landing success >= 0.8 (NaN: no promotion)
+    promote_landing_success: float = 0.8  # ... and landing success >= 0.8 ...
+    promote_min_jumps: int = 8  # ... over at least 8 landed jumps (a pronk at h_cmd makes 13-16 in 20 s)
     demote_survival_frac: float = 0.5  # demote if survival < 0.5 * max episode ...
-    demote_landing_success: float = 0.5  # ... or landing success < 0.5 (NaN alone: no demotion)
+    demote_landing_success: float = 0.5  # ... or landing success < 0.5 (no landed jump: 0)
 
     def validate(self, path: str = "") -> None:
         _require(self.max_init_level >= 0, path, "max_init_level", f"must be >= 0, got {self.max_init_level}")
+        _require(self.promote_min_jumps >= 1, path, "promote_min_jumps", f"must be >= 1, got {self.promote_min_jumps}")
         for name in ("promote_survival_frac", "promote_landing_success", "demote_survival_frac", "demote_landing_success"):
             v = getattr(self, name)
             _require(0.0 <= v <= 1.0, path, name, f"must be in [0, 1], got {v}")

@@ -6,11 +6,12 @@ legged_gym moves robots by the distance walked, which means nothing for pronking
 here an episode counts as
 
 - **solved** (promote one level) if the robot survived ``>= promote_survival_frac`` of the
-  maximum episode length **and** its landing-success rate was ``>= promote_landing_success``
-  (NaN — no touchdown at all — never promotes);
+  maximum episode length, landed ``>= promote_min_jumps`` jumps **and** its landing-success
+  rate was ``>= promote_landing_success``;
 - **failed** (demote one level) if it survived ``< demote_survival_frac`` of the maximum **or**
-  its landing success was ``< demote_landing_success`` (a NaN rate alone does not demote: an
-  episode without a single touchdown is judged by its survival).
+  its landing success was ``< demote_landing_success``, where an episode without a landed jump
+  (NaN rate: no touchdown of a jump; the drop after an air spawn is none) counts as 0 — a
+  policy that stands never climbs, it is sent down.
 
 With demote thresholds <= promote thresholds (validated) an episode cannot be both. Past the
 top level an env is sent to a random level in [0, num_rows) (legged_gym: "robots that solve
@@ -64,15 +65,20 @@ class TerrainCurriculum:
         survival_s: torch.Tensor,
         max_episode_s: float,
         landing_success: torch.Tensor,
+        jumps: torch.Tensor,
     ) -> None:
-        """Move the levels of the envs whose episode just ended (``done``); others stay."""
+        """Move the levels of the envs whose episode just ended (``done``); others stay.
+        ``landing_success``: the episode's rate (NaN where no jump landed); ``jumps``: its
+        landed jumps."""
         if not self.enabled:
             return
         c = self.cfg
         done = done.to(device=self.device, dtype=torch.bool)
         survival_s = survival_s.to(self.device)
-        landing = landing_success.to(self.device)
-        promote = (survival_s >= c.promote_survival_frac * max_episode_s) & (landing >= c.promote_landing_success)
+        landing = torch.nan_to_num(landing_success.to(self.device), nan=0.0)  # no landed jump: 0
+        jumps = jumps.to(self.device)
+        promote = ((survival_s >= c.promote_survival_frac * max_episode_s) & (landing >= c.promote_landing_success)
+                   & (jumps >= c.promote_min_jumps))
         demote = (survival_s < c.demote_survival_frac * max_episode_s) | (landing < c.demote_landing_success)
         demote = demote & ~promote
         step = promote.long() - demote.long()
