@@ -3,9 +3,14 @@
 - state-estimation MSE of v_z, v_x, v_y (base frame, m/s) and h (CoM height above the
   terrain, m) against simulator truth, over every step of every evaluated episode;
 - survival time: seconds until a fall (termination other than the time-out), 20 s at most;
-- landing success rate: share of touchdowns (first foot contact after >= 5 airborne policy
-  steps) with |roll| and |pitch| within the landing tolerance (0.25 rad by default);
-- peak-height error: mean over jumps of |max CoM height of the flight - h_cmd| (m).
+- landing success rate: share of the jumps' touchdowns with |roll| and |pitch| within the
+  landing tolerance (0.25 rad by default);
+- peak-height error: mean over jumps of |max CoM height of the flight - h_cmd| (m);
+- jumps per episode and the share of episodes with at least one jump (ours, beside the paper's
+  columns): a policy that stands survives every episode and must not read as one that pronks.
+
+A jump is a flight of the policy's (dhim/envs/jumps.py: >= min_air_steps policy steps with no
+foot down, rising above h_thr); a landing is a jump's touchdown, so landings = jumps.
 """
 
 from __future__ import annotations
@@ -15,7 +20,8 @@ from dataclasses import dataclass, field
 import torch
 
 ESTIMATES = ("v_x", "v_y", "v_z", "h")  #: order of the estimator outputs and of est_target
-TABLE_COLUMNS = ("v_z MSE", "v_x MSE", "v_y MSE", "h MSE", "Survival (s)", "Landing SR (%)", "Height Err. (m)")
+TABLE_COLUMNS = ("v_z MSE", "v_x MSE", "v_y MSE", "h MSE", "Survival (s)", "Landing SR (%)", "Height Err. (m)",
+                 "Jumps/ep.", "Jumped (%)")
 
 
 @dataclass
@@ -71,7 +77,8 @@ class EpisodeMetrics:
         out["Height Err. (m)"] = float(r["apex_err_sum"].sum() / jumps) if jumps > 0 else float("nan")
         out["episodes"] = int(m.sum())
         out["time-outs (%)"] = float(100.0 * r["time_out"].mean()) if m.any() else float("nan")
-        out["jumps/episode"] = float(r["jumps"].mean()) if m.any() else float("nan")
+        out["Jumps/ep."] = float(r["jumps"].mean()) if m.any() else float("nan")
+        out["Jumped (%)"] = float(100.0 * (r["jumps"] > 0).float().mean()) if m.any() else float("nan")
         return out
 
 
