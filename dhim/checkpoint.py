@@ -113,9 +113,11 @@ def config_for_resume(cfg: DictConfig, ckpt_path: str, overrides: list[str] | No
 # paper's coefficients (k_v, c_*, delta_h_m, apex_sigma_m, k_z, w_f, w_h, alpha), ``gated`` and
 # explicit h_stance_m / h_thr_m (valid overrides today) are kept as they are.
 
-#: old outer-weight key -> term name, with the old RewardCfg default (used where a config lacks the key)
+#: old outer-weight key -> term name, with the weight a config that lacks the key was trained with:
+#: the old RewardCfg default, but for w_apex: a config without it predates R_apex and had no such
+#: term, so it gets weight 0 (a new term never changes an old reward)
 _OLD_REWARD_WEIGHTS = {"w_v": ("velocity", 1.0), "w_r": ("regularization", 1.0), "w_peak": ("peak", 10.0),
-                       "w_apex": ("apex", 2.0), "takeoff_scale": ("takeoff", 1.0), "flight_scale": ("flight", 1.0),
+                       "w_apex": ("apex", 0.0), "takeoff_scale": ("takeoff", 1.0), "flight_scale": ("flight", 1.0),
                        "land_scale": ("land", 1.0), "termination": ("termination", 0.0)}
 
 

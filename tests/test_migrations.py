@@ -108,6 +108,10 @@ def test_proportions_migration_gives_todays_preset(preset):
     assert C.migrate_terrain_proportions_by_name(today) == today
     old = copy.deepcopy(today)
     old["terrain"] = copy.deepcopy(OLD_LISTS[preset])  # the preset as the old yaml had it
+    # the curriculum's rules changed since (promote_min_jumps: a jump-free episode no longer climbs),
+    # which this migration does not touch
+    if "curriculum" in today["terrain"]:
+        old["terrain"]["curriculum"] = copy.deepcopy(today["terrain"]["curriculum"])
     assert _idempotent(C.migrate_terrain_proportions_by_name, old) == today
 
 

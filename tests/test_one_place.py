@@ -147,9 +147,12 @@ def test_the_reward_migration_turns_the_old_layout_into_the_new_and_is_idempoten
     assert migrate_reward_scales(odd)["reward"]["scales"] == {
         "velocity": 1.3, "regularization": 0.7, "peak": 9.0, "apex": 2.5, "takeoff": 1.2, "flight": 0.9, "land": 1.1,
         "termination": -3.0}
-    # a key that the old RewardCfg defaulted gets that default
+    # a key that the old RewardCfg defaulted gets that default ...
+    del odd["reward"]["w_peak"]
+    assert migrate_reward_scales(odd)["reward"]["scales"]["peak"] == 10.0
+    # ... but a config without w_apex predates R_apex: it had no such term, so it gets none
     del odd["reward"]["w_apex"]
-    assert migrate_reward_scales(odd)["reward"]["scales"]["apex"] == 2.0
+    assert migrate_reward_scales(odd)["reward"]["scales"]["apex"] == 0.0
     # a g_moon that is not the task's gravity cannot be represented today
     old["reward"]["g_moon_mps2"] = 1.0
     with pytest.raises(ConfigError, match="g_moon_mps2"):

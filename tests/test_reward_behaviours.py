@@ -12,28 +12,33 @@ import torch
 
 from dhim.config import build_env_cfg, compose
 from dhim.envs import rewards as R
-from dhim.eval.scripted import run_behaviours
+from dhim.eval.scripted import GRID_H_CMD_M, GRID_VX_CMD_MPS, run_behaviours, run_grid
 
 
 @pytest.fixture(scope="module")
-def default_results():
-    cfg = build_env_cfg(compose(["device=cpu", "terrain=plane"]), num_envs=8)
-    return run_behaviours(cfg, worlds_per_behaviour=2, seconds=10.0)
+def grid():
+    """Every behaviour at every command of the grid (h_cmd 0.5 / 0.575 / 0.65 x v_cmd 0 / 0.5),
+    one world each (no noise, no DR: the worlds of one behaviour differ only by joint noise)."""
+    cfg = build_env_cfg(compose(["device=cpu", "terrain=plane"]), num_envs=2)
+    commands = [(v, h) for v in GRID_VX_CMD_MPS for h in GRID_H_CMD_M]
+    return run_grid(cfg, commands, worlds_per_behaviour=1, seconds=10.0)
 
 
-def test_pronk_is_the_best_paid_behaviour(default_results):
-    r = default_results
-    pronk = r["pronk"]
-    # the scripted pronk really pronks near h_cmd and survives
-    assert pronk["jumps"] >= 5 and pronk["survived_s"] == pytest.approx(10.0)
-    assert pronk["apex_err_m"] < 0.08 and pronk["landing_success"] >= 0.8
-    for other in ("stand", "shuffle", "bob"):
-        assert r[other]["jumps"] == 0
-        # a clear margin: at least 1.5x the best ground-bound behaviour
-        assert pronk["return_per_s"] > 1.5 * r[other]["return_per_s"], (other, r[other], pronk)
-    # no ground-bound behaviour can beat velocity tracking's ceiling w_v per step (50/s)
-    assert max(r[b]["return_per_s"] for b in ("stand", "shuffle", "bob")) <= 50.0 + 1e-3
-    assert pronk["rew_apex"] > 0.5 * pronk["return_per_s"]  # what pays is the flight at h_cmd
+def test_pronk_is_the_best_paid_behaviour_at_every_command(grid):
+    assert len(grid) == 6
+    for cmd, r in grid.items():
+        pronk = r["pronk"]
+        # the scripted pronk really pronks near h_cmd and survives
+        assert pronk["jumps"] >= 4 and pronk["survived_s"] == pytest.approx(10.0), (cmd, pronk)
+        assert pronk["apex_err_m"] < 0.05 and pronk["landing_success"] >= 0.8, (cmd, pronk)
+        for other in ("stand", "shuffle", "bob"):
+            assert r[other]["jumps"] == 0, (cmd, other)
+        for other in ("stand", "shuffle", "bob", "rear"):
+            # a clear margin, against what the other earns per second while it lasts
+            assert pronk["return_per_s"] > 1.5 * r[other]["return_per_alive_s"], (cmd, other, r[other], pronk)
+        # no ground-bound behaviour can beat velocity tracking's ceiling w_v per step (50/s)
+        assert max(r[b]["return_per_alive_s"] for b in ("stand", "shuffle", "bob", "rear")) <= 50.0 + 1e-3, cmd
+        assert pronk["rew_apex"] > 0.4 * pronk["return_per_s"], cmd  # what pays is the flight at h_cmd
 
 
 def test_no_phase_is_the_same_terms_without_gates():

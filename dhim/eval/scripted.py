@@ -36,10 +36,17 @@ _CROUCH = (0.0, 0.4, -0.5)
 _EXTEND = (0.0, -0.2, 0.35)
 _TUCK = (0.0, 0.6, -0.9)  # a front leg lifted off the ground (rear)
 
-#: the push-off's extension scale for h_cmd: EXTEND_AT_575 at h_cmd 0.575 m, + 1 per APEX_PER_SCALE_M
-#: of apex (measured on the plane: scale 0.6 -> ~0.58 m, 1.0 -> ~0.7 m); each landing then
-#: corrects the scale by PUSH_GAIN per metre of apex error
-EXTEND_AT_575, APEX_PER_SCALE_M, PUSH_GAIN = 0.6, 0.31, 1.5
+#: the push-off's strength p for h_cmd (measured on the plane, v_cmd 0): p = 0.6 at h_cmd 0.575 m,
+#: + 1 per 0.31 m above it (full crouch, extension scale p: 1.0 -> a ~0.7 m apex) and + 1 per
+#: 0.5 m below it (extension 0.6, the crouch p / 0.6 as deep: a weaker extension tips the trunk);
+#: each landing then corrects p by PUSH_GAIN per metre of apex error
+PUSH_AT_575, APEX_PER_PUSH_ABOVE_M, APEX_PER_PUSH_BELOW_M, PUSH_GAIN = 0.6, 0.31, 0.5, 1.5
+
+
+def push_for_h_cmd(h_cmd: torch.Tensor) -> torch.Tensor:
+    """The initial push-off strength p for each world's h_cmd (see PUSH_AT_575)."""
+    d = h_cmd - 0.575
+    return (PUSH_AT_575 + torch.where(d > 0, d / APEX_PER_PUSH_ABOVE_M, d / APEX_PER_PUSH_BELOW_M)).clamp(0.3, 1.3)
 
 
 def _pose(offsets: tuple[float, float, float], legs: tuple[int, ...] = (0, 1, 2, 3)) -> torch.Tensor:
@@ -51,8 +58,8 @@ def _pose(offsets: tuple[float, float, float], legs: tuple[int, ...] = (0, 1, 2,
 
 class ScriptedController:
     """Actions (N, 12) for ``behaviour`` in each world: ``behaviours`` is a list of names, one
-    per world. ``extend_scale`` scales the pronk's push-off pose (1.0: a ~0.7 m apex); None: from
-    each world's h_cmd, corrected after every landing (``follow_h_cmd``)."""
+    per world. ``extend_scale`` is the pronk's push-off strength p (0.6: a ~0.58 m apex, 1.0:
+    ~0.7 m; see PUSH_AT_575); None: from each world's h_cmd, corrected after every landing."""
 
     def __init__(self, env, behaviours: list[str], extend_scale: float | None = None, stand_s: float = 0.5,
                  rear_scale: float = 1.6):
@@ -70,8 +77,8 @@ class ScriptedController:
         self.extend_unit = (_pose(_EXTEND, (0, 1)) + _pose(tuple(rear_scale * x for x in _EXTEND), (2, 3))).to(dev) * self.scale
         n = env.num_envs
         self.follow_h_cmd = extend_scale is None
-        guess = EXTEND_AT_575 + (env.h_cmd - 0.575) / APEX_PER_SCALE_M
-        self.extend_scale = guess.clamp(0.2, 1.3) if self.follow_h_cmd else torch.full((n,), float(extend_scale), device=dev)
+        #: push-off strength p per world: extension scale max(p, 0.6), crouch depth min(1, p / 0.6)
+        self.extend_scale = push_for_h_cmd(env.h_cmd) if self.follow_h_cmd else torch.full((n,), float(extend_scale), device=dev)
         # rear: hind legs extended, front legs push then tuck
         self.rear_load = _pose(_CROUCH, (0, 1)).to(dev) * self.scale
         self.rear_push = _pose(tuple(0.5 * x for x in _EXTEND), (0, 1)).to(dev) * self.scale
@@ -98,7 +105,7 @@ class ScriptedController:
         env, n = self.env, self.env.num_envs
         if self.follow_h_cmd:  # a jump landed at the last step: correct the push-off by its apex error
             err = env.h_cmd - env.apex_h
-            self.extend_scale = torch.where(env.last_jump_ended, (self.extend_scale + PUSH_GAIN * err).clamp(0.2, 1.3),
+            self.extend_scale = torch.where(env.last_jump_ended, (self.extend_scale + PUSH_GAIN * err).clamp(0.3, 1.3),
                                             self.extend_scale)
         contact = env.foot_contact.any(-1)
         # pronk: a touchdown after >= 5 airborne steps restarts the crouch/extend cycle
@@ -106,8 +113,10 @@ class ScriptedController:
         self.airborne = torch.where(contact, torch.zeros_like(self.airborne), self.airborne + 1)
         self.since_touchdown = torch.where(touchdown, torch.zeros_like(self.since_touchdown), self.since_touchdown + 1)
         k = self.since_touchdown.unsqueeze(-1)
-        extend = self.extend_scale.unsqueeze(-1) * self.extend_unit
-        pronk = torch.where((k >= 0) & (k < self.crouch_steps), self.crouch,
+        p = self.extend_scale.unsqueeze(-1)
+        extend = p.clamp(min=0.6) * self.extend_unit
+        crouch = (p / 0.6).clamp(max=1.0) * self.crouch
+        pronk = torch.where((k >= 0) & (k < self.crouch_steps), crouch,
                             torch.where((k >= self.crouch_steps) & (k < self.crouch_steps + self.extend_steps),
                                         extend, torch.zeros_like(self.crouch)))
         # rear: a 1.6 s cycle: load the front legs, push them straight, tuck them while the trunk tips back
@@ -150,9 +159,10 @@ def run_behaviours(env_cfg, worlds_per_behaviour: int = 2, vx_cmd: float = 0.0, 
                    behaviours: tuple[str, ...] = BEHAVIOURS) -> dict[str, dict[str, float]]:
     """Run each behaviour in ``worlds_per_behaviour`` worlds for one episode of ``seconds``.
 
-    Returns {behaviour: {"return_per_s", "rew_<term>" (per second), "jumps", "apex_err_m",
-    "survived_s", "landing_success"}}, means over that behaviour's worlds. A world that falls
-    keeps what it earned until then (its return per second counts the whole episode time).
+    Returns {behaviour: {"return_per_s", "return_per_alive_s", "rew_<term>" (per second),
+    "jumps", "apex_err_m", "survived_s", "landing_success"}}, means over that behaviour's worlds.
+    A world that falls keeps what it earned until then: its return per second counts the whole
+    episode time, its return per second alive only the time until the fall.
     """
     grid = run_grid(env_cfg, [(vx_cmd, h_cmd)], worlds_per_behaviour, seconds, extend_scale, device, behaviours)
     return grid[(vx_cmd, h_cmd)]
@@ -208,7 +218,11 @@ def run_grid(env_cfg, commands: list[tuple[float, float]], worlds_per_behaviour:
         for b in behaviours:
             m = torch.tensor([cc == c and x == b for cc, x in cells], device=env.device)
             j = float(jumps[m].sum())
-            res = {"return_per_s": float(total[m].mean()) / seconds_run}
+            alive_s = survived[m].clamp(min=env.dt)
+            # per second of the episode (a fall forfeits the rest), and per second alive (what the
+            # behaviour earns while it lasts: a rear that falls early is not paid less per step)
+            res = {"return_per_s": float(total[m].mean()) / seconds_run,
+                   "return_per_alive_s": float((total[m] / alive_s).mean())}
             res.update({f"rew_{k}": float(v[m].mean()) / seconds_run for k, v in sums.items()})
             res.update({
                 "jumps": float(jumps[m].mean()),
