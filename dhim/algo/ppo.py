@@ -21,9 +21,30 @@ What it changes relative to rsl-rl's PPO:
   does; the next rollout records its distribution afresh, so PPO's ratio stays exact.
   Estimator ``.grad`` are set to None after its update, so PPO's gradient clipping over
   ``actor.parameters()`` and its multi-GPU reduction never see them.
-- Logged KLs (``Loss/kl_*``, mean over the rollout): ``kl_before_ppo`` (stored vs current
-  policy right before PPO's first minibatch: 0 by construction), ``kl_ppo`` (the change PPO's
-  update made) and ``kl_estimator`` (the change the estimator's update made to the actions).
+- PPO's own part is rsl-rl's minibatch loop (same generator, losses, clipping, normalizer
+  update, ``storage.clear()``) without its host reads: rsl-rl reads three losses with
+  ``.item()`` and compares its KL on the host (``if kl_mean > ...``) in every minibatch, 80
+  syncs per iteration at 5 epochs x 4 minibatches, each one stalling the launch queue on a GPU.
+  Here the loss sums stay on the device, and the adaptive learning rate is a device tensor that
+  the optimizer reads (``param_group["lr"]`` is a tensor during the loop; torch's fused Adam
+  takes one), updated per minibatch by rsl-rl's rule (``adapted_lr``): kl > 2·desired_kl →
+  lr / 1.5, else 0 < kl < desired_kl / 2 → lr · 1.5, clamped to [1e-5, 1e-2], with the KL of
+  that minibatch before its step — the same values at the same points as rsl-rl, so learning is
+  unchanged. ``self.learning_rate`` (a float, what the runner logs) is written back once per
+  update, with the loss values in the one host read. Multi-GPU: the KL is all-reduced and the
+  lr broadcast from rank 0 as in rsl-rl, on the device. RND, symmetry, recurrent models or a
+  non-fused optimizer fall back to rsl-rl's own ``update()``. ``estimator: none`` keeps rsl-rl's
+  optimizer (not fused) and so its update, bit for bit plain PPO (the ablation's baseline;
+  tests/test_algo.py holds it to that).
+- Logged KLs (``Loss/kl_*``): ``kl_before_ppo`` is the KL the adaptive schedule computes on
+  PPO's first minibatch, right before PPO's first step (a free by-product of the loop; 0 by
+  construction, and the guard of the ordering above: estimator-first made it 0.057);
+  ``kl_ppo`` (stored vs after PPO: the change PPO's update made, normalizer included) and
+  ``kl_estimator`` (the change the estimator's update made to the actions) are means over a
+  random subsample of ``kl_log_samples`` rollout samples (algorithm key, default 4096; the
+  whole rollout when it is no larger), drawn by the algorithm's own generator so that PPO's and
+  the estimator's random draws are those of an unsampled run. Before, these were three actor
+  passes over the whole rollout per iteration (98 k samples at 4096 worlds).
 - The returned loss dict adds ``est_reg``, ``est_nce_short`` / ``est_nce_long`` (the branches
   present), ``est_total``, ``est_valid_short`` / ``est_valid_long`` (fraction of samples whose
   future frame lies in the rollout and the episode), and ``mse_vx``, ``mse_vy``, ``mse_vz``,
@@ -58,6 +79,7 @@ from dhim.algo import ALGORITHM_ESTIMATOR_GONE
 from dhim.estimator import ESTIMATE_NAMES, DualHorizonEstimator, EstimatorCfg
 from dhim.estimator import losses as L
 from dhim.utils.config import ConfigError, to_dict
+from dhim.utils.profile import NULL_TIMER
 
 
 class DHPPO(PPO):
@@ -70,11 +92,23 @@ class DHPPO(PPO):
         storage: RolloutStorage,
         optimizer: str = "adam",
         learning_rate: float = 0.001,
+        kl_log_samples: int = 4096,
         **kwargs,
     ) -> None:
         if "estimator" in kwargs:  # the layout before the estimator config had one place
             raise ConfigError(ALGORITHM_ESTIMATOR_GONE)
+        if int(kl_log_samples) < 1:
+            raise ConfigError(f"algorithm.kl_log_samples: must be >= 1, got {kl_log_samples}")
         super().__init__(actor, critic, storage, optimizer=optimizer, learning_rate=learning_rate, **kwargs)
+        self.kl_log_samples = int(kl_log_samples)
+        """Rollout samples the logged ``kl_ppo`` / ``kl_estimator`` are averaged over."""
+        self.timer = NULL_TIMER
+        """Section timer of the update's parts (``dhim.utils.profile.SectionTimer``; bench sets it)."""
+        # the adaptive lr on the device: float64 state (rsl-rl's Python float), float32 for the optimizer
+        self._lr_state = torch.tensor(float(learning_rate), dtype=torch.float64, device=self.device)
+        self._lr_opt = torch.tensor(float(learning_rate), dtype=torch.float32, device=self.device)
+        self._kl_generator = torch.Generator(device=self.device)
+        self._kl_generator.manual_seed(0x6B6C)
         est_module: DualHorizonEstimator | None = getattr(self._raw_actor, "estimator", None)
         # the actor's estimator config, the one copy; a plain actor is plain PPO (variant none)
         cfg = self._raw_actor.estimator_cfg if est_module is not None else EstimatorCfg(variant="none")
@@ -131,27 +165,139 @@ class DHPPO(PPO):
     # --- training -------------------------------------------------------------------------------
     def update(self) -> dict[str, float]:
         """PPO on the policy that collected the rollout, then the estimator (see the module doc)."""
-        if self.estimator is None:
-            return super().update()
-        data = self._rollout_tensors()  # views: PPO's clear() leaves the rollout's tensors in place
-        stats = {"kl_before_ppo": self._kl(data["old_dist"], self._distribution_params(data))}
-        loss_dict = super().update()
-        after_ppo = self._distribution_params(data)
-        stats["kl_ppo"] = self._kl(data["old_dist"], after_ppo)
-        stats.update(self._update_estimator(data))
-        stats["kl_estimator"] = self._kl(after_ppo, self._distribution_params(data))
-        loss_dict.update(_to_floats(stats))  # one host read for all of them
+        if not self._sync_free_ppo():
+            return self._update_with_rsl_rl_loop()
+        data = self._rollout_tensors() if self.estimator is not None else None
+        stats = self._ppo_update()
+        if self.estimator is not None:
+            with self.timer("kl_logged"):
+                obs_sub, old_sub = self._kl_subsample(data)
+                after_ppo = self._distribution_params(obs_sub)
+                stats["kl_ppo"] = self._kl(old_sub, after_ppo)
+            with self.timer("estimator_update"):
+                stats.update(self._update_estimator(data))
+            with self.timer("kl_logged"):
+                stats["kl_estimator"] = self._kl(after_ppo, self._distribution_params(obs_sub))
+        with self.timer("host_read"):
+            loss_dict = _to_floats(stats)  # one host read for all of them
+        self.learning_rate = loss_dict.pop("learning_rate")
+        # between updates the optimizer holds the float, as with rsl-rl (checkpoints unchanged)
+        for group in self.optimizer.param_groups:
+            group["lr"] = self.learning_rate
         return loss_dict
 
-    def _distribution_params(self, data: dict) -> tuple[torch.Tensor, ...]:
-        """The current policy's action distribution parameters on the rollout's observations."""
+    def _sync_free_ppo(self) -> bool:
+        """Whether our loop covers this setup: no RND/symmetry/recurrence, and a fused optimizer
+        (torch's fused Adam/AdamW read a tensor lr on the device; the others, or a group loaded
+        from a checkpoint written without ``fused``, would read it on the host)."""
+        fused = all(g.get("fused") for g in self.optimizer.param_groups)
+        return fused and not (self.rnd or self.symmetry or self.actor.is_recurrent or self.critic.is_recurrent)
+
+    def _update_with_rsl_rl_loop(self) -> dict[str, float]:
+        """rsl-rl's own update (its host reads included), for what our loop does not cover."""
+        if self.estimator is None:
+            return super().update()
+        data = self._rollout_tensors()
+        obs_sub, old_sub = self._kl_subsample(data)
+        stats = {"kl_before_ppo": self._kl(old_sub, self._distribution_params(obs_sub))}
+        loss_dict = super().update()
+        after_ppo = self._distribution_params(obs_sub)
+        stats["kl_ppo"] = self._kl(old_sub, after_ppo)
+        stats.update(self._update_estimator(data))
+        stats["kl_estimator"] = self._kl(after_ppo, self._distribution_params(obs_sub))
+        loss_dict.update(_to_floats(stats))
+        return loss_dict
+
+    def _ppo_update(self) -> dict[str, torch.Tensor]:
+        """rsl-rl 5.5's ``PPO.update`` for feed-forward models without RND/symmetry, with its
+        statistics and learning rate left on the device (module doc). Returns 0-d tensors:
+        value, surrogate, entropy (means over minibatches), learning_rate (after the update),
+        and kl_before_ppo (the schedule's KL on the first minibatch) when the schedule is adaptive."""
+        adaptive = self.desired_kl is not None and self.schedule == "adaptive"
+        lr, lr_opt = self._lr_state, self._lr_opt
+        lr.fill_(self.learning_rate)  # the float is authoritative between updates (load, a caller)
+        lr_opt.copy_(lr)
+        for group in self.optimizer.param_groups:
+            group["lr"] = lr_opt
+        sums = torch.zeros(3, device=self.device)
+        first_kl = None
+        with self.timer("ppo_update"):
+            for batch in self.storage.mini_batch_generator(self.num_mini_batches, self.num_learning_epochs):
+                if self.normalize_advantage_per_mini_batch and batch.advantages.numel() > 1:
+                    with torch.no_grad():
+                        batch.advantages = (batch.advantages - batch.advantages.mean()) / (batch.advantages.std() + 1e-8)
+                with torch.amp.autocast(  # type: ignore
+                    device_type=torch.device(self.device).type, enabled=self.use_mixed_precision, dtype=torch.bfloat16
+                ):
+                    self.actor(batch.observations, masks=batch.masks, hidden_state=batch.hidden_states[0],
+                               stochastic_output=True)
+                    actions_log_prob = self.actor.get_output_log_prob(batch.actions)  # type: ignore
+                    values = self.critic(batch.observations, masks=batch.masks, hidden_state=batch.hidden_states[1])
+                    distribution_params = self.actor.output_distribution_params
+                    entropy = self.actor.output_entropy
+                    if adaptive:
+                        with torch.no_grad():
+                            kl_mean = self.actor.get_kl_divergence(batch.old_distribution_params, distribution_params).mean()  # type: ignore
+                            if self.is_multi_gpu:
+                                torch.distributed.all_reduce(kl_mean, op=torch.distributed.ReduceOp.SUM)
+                                kl_mean /= self.gpu_world_size
+                            lr.copy_(adapted_lr(lr, kl_mean, self.desired_kl))
+                            if self.is_multi_gpu:  # rank 0's value, as rsl-rl
+                                torch.distributed.broadcast(lr, src=0)
+                            lr_opt.copy_(lr)
+                            first_kl = kl_mean if first_kl is None else first_kl
+                    ratio = torch.exp(actions_log_prob - batch.old_actions_log_prob.squeeze(-1))  # type: ignore
+                    surrogate = -batch.advantages.squeeze(-1) * ratio  # type: ignore
+                    surrogate_clipped = -batch.advantages.squeeze(-1) * torch.clamp(  # type: ignore
+                        ratio, 1.0 - self.clip_param, 1.0 + self.clip_param
+                    )
+                    surrogate_loss = torch.max(surrogate, surrogate_clipped).mean()
+                    if self.use_clipped_value_loss:
+                        value_clipped = batch.values + (values - batch.values).clamp(-self.clip_param, self.clip_param)
+                        value_losses = (values - batch.returns).pow(2)
+                        value_losses_clipped = (value_clipped - batch.returns).pow(2)
+                        value_loss = torch.max(value_losses, value_losses_clipped).mean()
+                    else:
+                        value_loss = (batch.returns - values).pow(2).mean()
+                    loss = surrogate_loss + self.value_loss_coef * value_loss - self.entropy_coef * entropy.mean()
+                self.optimizer.zero_grad()
+                loss.backward()
+                if self.is_multi_gpu:
+                    self.reduce_parameters()
+                nn.utils.clip_grad_norm_(self.actor.parameters(), self.max_grad_norm)
+                nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
+                self.optimizer.step()
+                sums += torch.stack([value_loss, surrogate_loss, entropy.mean()]).detach().float()
+            obs = self.storage.observations.flatten(0, 1)
+            self.actor.update_normalization(obs)  # type: ignore
+            self.critic.update_normalization(obs)  # type: ignore
+        num_updates = self.num_learning_epochs * self.num_mini_batches
+        stats = dict(zip(("value", "surrogate", "entropy"), sums / num_updates))
+        if first_kl is not None and self.estimator is not None:
+            stats["kl_before_ppo"] = first_kl
+        stats["learning_rate"] = lr
+        self.storage.clear()
+        return stats
+
+    def _kl_subsample(self, data: dict) -> tuple[TensorDict, tuple[torch.Tensor, ...]]:
+        """Observations and stored distribution parameters of ``kl_log_samples`` random rollout
+        samples (without replacement; all of them, in order, when the rollout is no larger)."""
+        obs, old = data["obs"], data["old_dist"]
+        batch = obs.batch_size[0]
+        if self.kl_log_samples >= batch:
+            return obs, old
+        idx = torch.randperm(batch, device=self.device, generator=self._kl_generator)[: self.kl_log_samples]
+        return obs[idx], tuple(p[idx] for p in old)
+
+    def _distribution_params(self, obs: TensorDict) -> tuple[torch.Tensor, ...]:
+        """The current policy's action distribution parameters on observations ``obs``."""
         actor = self._raw_actor
         with torch.no_grad():
-            actor.distribution.update(actor.mlp(actor.get_latent(data["obs"])))  # no sampling
+            actor.distribution.update(actor.mlp(actor.get_latent(obs)))  # no sampling
             return tuple(p.detach().clone() for p in actor.output_distribution_params)
 
     def _kl(self, old: tuple[torch.Tensor, ...], new: tuple[torch.Tensor, ...]) -> torch.Tensor:
-        """Mean KL(old || new) over the rollout (0-d tensor)."""
+        """Mean KL(old || new) over the samples given (0-d tensor)."""
         actor = self._raw_actor  # through the class: the instance attribute may be a test recorder
         with torch.no_grad():
             return type(actor).get_kl_divergence(actor, old, new).mean()
@@ -275,6 +421,15 @@ class DHPPO(PPO):
         return load_iteration
 
 
+def adapted_lr(lr: torch.Tensor, kl: torch.Tensor, desired_kl: float) -> torch.Tensor:
+    """rsl-rl 5.5's adaptive learning-rate rule on device tensors (no host read): kl > 2·desired
+    → max(1e-5, lr / 1.5); else 0 < kl < desired / 2 → min(1e-2, lr · 1.5); else lr."""
+    down = torch.clamp(lr / 1.5, min=1e-5)
+    up = torch.clamp(lr * 1.5, max=1e-2)
+    # the comparisons in the KL's own dtype, as rsl-rl's ``kl_mean > desired_kl * 2.0``
+    return torch.where(kl > desired_kl * 2.0, down, torch.where((kl < desired_kl / 2.0) & (kl > 0.0), up, lr))
+
+
 def _fused(opt_cls: type) -> dict:
     """``fused=True`` for torch's Adam/AdamW (one kernel for all parameters instead of a few per
     tensor; the same update rule), nothing for optimizers without a fused implementation."""
@@ -282,8 +437,9 @@ def _fused(opt_cls: type) -> dict:
 
 
 def _to_floats(stats: dict[str, torch.Tensor]) -> dict[str, float]:
-    """0-d tensors -> floats with one host read (one stack, one ``tolist``)."""
+    """0-d tensors -> floats with one host read (one stack, one ``tolist``; float64, so that a
+    float64 value such as the learning rate comes back exactly)."""
     if not stats:
         return {}
-    values = torch.stack([v.detach().float().reshape(()) for v in stats.values()]).tolist()
+    values = torch.stack([v.detach().double().reshape(()) for v in stats.values()]).tolist()
     return dict(zip(stats.keys(), values))
