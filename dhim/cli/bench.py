@@ -14,6 +14,16 @@ ppo modes run on the task's terrains only: there ``rough`` runs the curriculum t
 row says ``curriculum`` (asked for both, it runs once). Speed numbers are only meaningful on a
 GPU; say which card produced them (the JSON carries it).
 
+``--profile`` (mode ppo): per timed iteration, where the time goes, one JSON line per part
+(``"mode": "ppo_profile"``, ``part``, ``s_per_iteration``, ``calls_per_iteration``, ``clock``):
+collection = ``act`` (actor with estimators + critic) + ``env_step`` + ``process_env_step`` +
+``collection_other`` (the runner's return bookkeeping, the loop); learning = ``compute_returns``
++ ``update`` (= ``ppo_update`` + ``estimator_update`` + ``kl_logged`` + ``host_read``, the
+logged-KL passes and the one host read of the loss values); ``logging`` (the runner's
+per-iteration logging, outside its timed collection/learning). On CUDA the parts are CUDA events
+on the current stream (``clock: cuda_events``: no extra host sync); on the CPU, wall clock
+(``cpu_wall_clock``: a smoke test of the hooks, not a measurement).
+
 The env and policy rows carry ``sync_check``: on CUDA, three steps under torch's sync debug
 mode ("error"); on the CPU, the torch calls of three steps that would synchronise on CUDA
 (dhim.utils.sync_check.HostSyncRecorder).
@@ -162,6 +172,7 @@ def bench_env(args, n: int, terrain: str, with_policy: bool) -> dict:
 
 def bench_ppo(args, n: int, terrain: str) -> dict:
     from dhim.train import make_runner
+    from dhim.utils.profile import NULL_TIMER, SectionTimer
 
     t0 = time.time()
     cfg, env = _make_env(args, n, terrain)
@@ -169,15 +180,35 @@ def bench_ppo(args, n: int, terrain: str) -> dict:
     runner.learn(1)  # warm-up iteration (graph capture, allocator)
     _sync(env.device)
     setup = time.time() - t0
+    timer = None
+    if args.profile:
+        timer = SectionTimer(env.device)
+        alg = runner.alg
+        for obj, method in ((alg, "act"), (env, "step"), (alg, "process_env_step"), (alg, "compute_returns"),
+                            (alg, "update"), (runner, "_log")):
+            timer.wrap(obj, method, {"step": "env_step", "_log": "logging"}.get(method))
+        if hasattr(alg, "timer"):
+            alg.timer = timer  # DHPPO's own sections inside update()
     times = []
     for _ in range(args.iterations):
         runner.learn(1)
         times.append((runner.last_collect_time, runner.last_learn_time))
     c, l = np.median(np.array(times), axis=0)
     steps = n * runner.cfg["num_steps_per_env"]
-    return {"collect_s": float(c), "learn_s": float(l), "iteration_s": float(c + l),
-            "steps_per_iteration": steps, "total_steps_per_s": steps / float(c + l), "setup_s": round(setup, 1),
-            "device": env.device}
+    res = {"collect_s": float(c), "learn_s": float(l), "iteration_s": float(c + l),
+           "steps_per_iteration": steps, "total_steps_per_s": steps / float(c + l), "setup_s": round(setup, 1),
+           "device": env.device}
+    if timer is not None:
+        parts = timer.summary(per=args.iterations)
+        timer.unwrap_all()
+        if hasattr(runner.alg, "timer"):
+            runner.alg.timer = NULL_TIMER
+        mean_c = float(np.mean([t[0] for t in times]))
+        known = sum(parts.get(k, {"s": 0.0})["s"] for k in ("act", "env_step", "process_env_step"))
+        parts["collection_other"] = {"s": mean_c - known, "calls": 1.0}
+        res["profile"] = [{"part": k, "s_per_iteration": round(v["s"], 6), "calls_per_iteration": v["calls"],
+                           "clock": timer.clock} for k, v in parts.items()]
+    return res
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -189,6 +220,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--steps", type=int, default=200, help="timed policy steps")
     p.add_argument("--warmup", type=int, default=20)
     p.add_argument("--iterations", type=int, default=3, help="timed PPO iterations (mode ppo)")
+    p.add_argument("--profile", action="store_true",
+                   help="mode ppo: also one JSON line per part of the iteration (CUDA events on a GPU)")
     p.add_argument("--sim", nargs="*", help="SimCfg overrides, e.g. cone=pyramidal impratio=1 iterations=10")
     args = p.parse_args(argv)
     from dhim.utils.config import ConfigError, parse_overrides
@@ -214,9 +247,12 @@ def main(argv: list[str] | None = None) -> int:
                         res = bench_ppo(args, n, terrain)
                 except Exception as e:  # report and go on with the next configuration
                     res = {"error": f"{type(e).__name__}: {e}"}
-                res.update({"mode": mode, "terrain": terrain, "num_envs": n, "card": _card(args.device),
-                            "sim": args.sim or []}, **_gpu_mem(args.device))
+                profile = res.pop("profile", [])
+                where = {"terrain": terrain, "num_envs": n, "card": _card(args.device), "sim": args.sim or []}
+                res.update({"mode": mode, **where}, **_gpu_mem(args.device))
                 print(json.dumps(res), flush=True)
+                for part in profile:
+                    print(json.dumps({"mode": "ppo_profile", **part, **where}), flush=True)
     return 0
 
 
