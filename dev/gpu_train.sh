@@ -65,7 +65,7 @@ bench)
   for fast in 0 1; do
     left=$(( sec - ($(date +%s) - t0) )); [ "$left" -gt 20 ] || break
     simargs=(); [ "$fast" = 1 ] && simargs=(--sim "${FAST[@]#task.sim.}")
-    timeout "$left" python scripts/bench.py --num-envs "${ns[@]}" --terrain curriculum --mode physics env policy ppo \
+    timeout "$left" python scripts/bench.py --num-envs "${ns[@]}" --terrain curriculum --mode physics env policy ppo --profile \
         "${simargs[@]}" 2>/dev/null | tee -a "$OUT/bench.jsonl"
   done
   ;;

@@ -38,6 +38,8 @@ algorithm:
   optimizer: adam
   normalize_advantage_per_mini_batch: false
   use_mixed_precision: false
+  # kl_log_samples (DHPPO, default 4096 in code): rollout samples the logged kl_ppo/kl_estimator
+  # average over; set with +algo.algorithm.kl_log_samples=N
   # (no estimator here: DHPPO reads the actor's)
 
 actor:
