@@ -182,6 +182,7 @@ def test_bench_profile_prints_one_line_per_part_of_the_iteration(capsys):
     rows = [json.loads(line) for line in capsys.readouterr().out.splitlines() if line.startswith("{")]
     head, parts = rows[0], {r["part"]: r for r in rows[1:]}
     assert head["mode"] == "ppo" and "error" not in head, head
+    assert head["update_host_syncs"] <= 4 and "cpu" in head["update_sync_check"]  # 86 before issue 23
     assert all(r["mode"] == "ppo_profile" and r["clock"] == "cpu_wall_clock" and r["num_envs"] == 4 for r in rows[1:])
     assert set(parts) == {"act", "env_step", "process_env_step", "collection_other", "compute_returns", "update",
                           "ppo_update", "estimator_update", "kl_logged", "host_read", "logging"}

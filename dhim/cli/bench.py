@@ -22,7 +22,8 @@ collection = ``act`` (actor with estimators + critic) + ``env_step`` + ``process
 logged-KL passes and the one host read of the loss values); ``logging`` (the runner's
 per-iteration logging, outside its timed collection/learning). On CUDA the parts are CUDA events
 on the current stream (``clock: cuda_events``: no extra host sync); on the CPU, wall clock
-(``cpu_wall_clock``: a smoke test of the hooks, not a measurement).
+(``cpu_wall_clock``: a smoke test of the hooks, not a measurement). The ppo row then also
+carries ``update_host_syncs``: the synchronizing calls of one more (untimed) ``update()``.
 
 The env and policy rows carry ``sync_check``: on CUDA, three steps under torch's sync debug
 mode ("error"); on the CPU, the torch calls of three steps that would synchronise on CUDA
@@ -34,6 +35,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+import warnings
 
 import numpy as np
 import torch
@@ -203,12 +205,48 @@ def bench_ppo(args, n: int, terrain: str) -> dict:
         timer.unwrap_all()
         if hasattr(runner.alg, "timer"):
             runner.alg.timer = NULL_TIMER
+        res.update(_update_sync_count(runner))
         mean_c = float(np.mean([t[0] for t in times]))
         known = sum(parts.get(k, {"s": 0.0})["s"] for k in ("act", "env_step", "process_env_step"))
         parts["collection_other"] = {"s": mean_c - known, "calls": 1.0}
         res["profile"] = [{"part": k, "s_per_iteration": round(v["s"], 6), "calls_per_iteration": v["calls"],
                            "clock": timer.clock} for k, v in parts.items()]
     return res
+
+
+def _update_sync_count(runner) -> dict:
+    """One more iteration with the algorithm's update() under a sync check: on CUDA torch's sync
+    debug mode ("warn", one warning per synchronizing call, counted); on the CPU the torch calls
+    that would synchronise on CUDA (HostSyncRecorder). Not timed."""
+    alg, dev = runner.alg, str(runner.device)
+    inner, count = alg.update, {}
+
+    def checked():
+        if dev.startswith("cuda"):
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                torch.cuda.set_sync_debug_mode("warn")
+                try:
+                    out = inner()
+                finally:
+                    torch.cuda.set_sync_debug_mode("default")
+            count["n"] = sum("synchroniz" in str(w.message) for w in caught)
+            count["how"] = "cuda sync debug mode (warn), one update"
+        else:
+            from dhim.utils.sync_check import HostSyncRecorder
+
+            with HostSyncRecorder() as rec:
+                out = inner()
+            count["n"] = len(rec.events)
+            count["how"] = "cpu torch-call check (calls that sync on CUDA), one update"
+        return out
+
+    alg.update = checked
+    try:
+        runner.learn(1)
+    finally:
+        del alg.update
+    return {"update_host_syncs": count.get("n"), "update_sync_check": count.get("how")}
 
 
 def main(argv: list[str] | None = None) -> int:
