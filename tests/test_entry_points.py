@@ -46,6 +46,15 @@ def test_every_script_is_a_thin_wrapper_around_its_entry_point():
         assert callable(getattr(mod, fn)), spec
 
 
+def test_every_command_lives_in_dhim_cli_under_its_own_name():
+    """One home for the commands: ``dhim-<name>`` is ``dhim.cli.<name>:main`` (dashes as
+    underscores), and dhim.cli holds no module that is not a command."""
+    assert {n: s for n, s in ENTRY_POINTS.items() if s != f"dhim.cli.{n[5:].replace('-', '_')}:main"} == {}
+    modules = {p.stem for p in (ROOT / "dhim" / "cli").glob("*.py")} - {"__init__"}
+    assert modules == {n[5:].replace("-", "_") for n in ENTRY_POINTS}
+    assert not list(ROOT.glob("dhim/*/cli.py"))
+
+
 @pytest.mark.parametrize("name", sorted(n for n in ENTRY_POINTS if n != "dhim-train"))
 def test_each_command_answers_help(name):
     mod, fn = _target(ENTRY_POINTS[name])
@@ -78,7 +87,7 @@ def test_overrides_are_one_dotlist_syntax():
 
 
 def test_the_matrix_set_option_uses_it_and_refuses_a_bad_item(capsys):
-    from dhim.matrix.cli import main
+    from dhim.cli.matrix_eval import main
 
     with pytest.raises(SystemExit) as e:
         main(["--tension-demo", "--set", "suspension.pulley_friction_n"])

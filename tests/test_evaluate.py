@@ -78,7 +78,7 @@ def test_evaluate_on_a_terrain_preset_with_levels_and_types(curriculum_run, tmp_
 
 _BAD_INPUT_DRIVER = r"""
 import contextlib, io, json, sys
-from dhim.eval.cli import main
+from dhim.cli.evaluate import main
 ck, cases = sys.argv[1], json.loads(sys.argv[2])
 out = []
 for argv in cases:
@@ -135,8 +135,8 @@ def test_episode_spread_visits_every_column_and_row_pair():
 
 
 def _matrix_args(argv: list[str]):
-    from dhim.eval.cli import build_parser, matrix_argv
-    from dhim.matrix.cli import build_parser as matrix_parser
+    from dhim.cli.evaluate import build_parser, matrix_argv
+    from dhim.cli.matrix_eval import build_parser as matrix_parser
 
     args, rest = build_parser().parse_known_args(argv)
     return matrix_parser().parse_args(matrix_argv(args, rest))
@@ -168,7 +168,7 @@ def test_matrix_keeps_its_own_defaults_for_flags_not_given():
     (["--terrain", "hilly", "--scenes", "crater"], "--terrain"),
 ])
 def test_matrix_refuses_flags_without_a_meaning_there(argv, needle, capsys):
-    from dhim.eval.cli import main
+    from dhim.cli.evaluate import main
 
     with pytest.raises(SystemExit) as e:
         main(["--matrix", "--checkpoint", "a", *argv])
@@ -179,7 +179,7 @@ def test_matrix_refuses_flags_without_a_meaning_there(argv, needle, capsys):
 def test_matrix_flag_reaches_the_matrix_config():
     """--episodes arrives as the protocol's trials: the MATRIX config's own check refuses 0 trials
     (before anything is built); no --checkpoint is needed with --scripted."""
-    from dhim.eval.cli import main
+    from dhim.cli.evaluate import main
     from dhim.utils.config import ConfigError
 
     with pytest.raises(ConfigError, match="trials must be >= 1"):

@@ -413,7 +413,7 @@ def test_protocol_cli_writes_tables_ii_and_iii(tmp_path):
     """The CLI end to end with the scripted stance policy: both tables, shared cells, files."""
     import csv
 
-    from dhim.matrix.cli import main
+    from dhim.cli.matrix_eval import main
 
     out = tmp_path / "mx"
     rc = main(["--scripted", "zero", "--trials", "2", "--speeds", "0.0", "0.5", "--scenes", "mare_plains", "crater",

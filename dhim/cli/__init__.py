@@ -1,8 +1,8 @@
 """dhim's commands: one ``main(argv=None)`` per command, the targets of ``[project.scripts]`` in
-pyproject.toml (``dhim-train``, ``dhim-play``, ``dhim-export``, ``dhim-sim2sim``, ``dhim-bench``,
-``dhim-render-terrain``, ``dhim-reward-check``, ``dhim-plot-training``,
-``dhim-compare-physics``; ``dhim-evaluate`` is dhim.eval.cli, ``dhim-matrix-eval``
-dhim.matrix.cli). ``python scripts/<name>.py`` is a thin wrapper around the same ``main``.
+pyproject.toml (``dhim-<name>`` is ``dhim.cli.<name>:main``, dashes as underscores: ``dhim-train``,
+``dhim-play``, ``dhim-evaluate``, ``dhim-matrix-eval``, ``dhim-export``, ``dhim-sim2sim``,
+``dhim-bench``, ``dhim-render-terrain``, ``dhim-reward-check``, ``dhim-plot-training``,
+``dhim-compare-physics``). ``python scripts/<name>.py`` is a thin wrapper around the same ``main``.
 
 Options that override config keys outside Hydra (``dhim-bench --sim``, ``dhim-compare-physics
 --a/--b``, ``dhim-matrix-eval --set``) all take ``key=value`` items, read by

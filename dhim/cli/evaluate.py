@@ -59,7 +59,7 @@ def matrix_argv(args: argparse.Namespace, rest: list[str]) -> list[str]:
     """The matrix_eval.py argv for ``evaluate.py --matrix``: every flag the user gave is passed
     on under its matrix name or refused (ValueError naming it); ``rest`` (flags evaluate.py does
     not know) follows as is."""
-    from dhim.matrix.cli import build_parser as matrix_parser
+    from dhim.cli.matrix_eval import build_parser as matrix_parser
 
     for dest, why in MATRIX_REFUSED.items():
         if getattr(args, dest) is not None:
@@ -84,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
     p = build_parser()
     args, rest = p.parse_known_args(argv)
     if args.matrix:
-        from dhim.matrix.cli import main as matrix_main  # Tables II-III
+        from dhim.cli.matrix_eval import main as matrix_main  # Tables II-III
 
         try:
             fwd = matrix_argv(args, rest)
