@@ -139,7 +139,7 @@ def test_the_old_layout_checkpoint_loads_acts_and_plans_as_before():
     from tensordict import TensorDict
 
     from dhim.eval.evaluate import EvalSpec, plan_evaluation
-    from dhim.eval.policy import load_policy
+    from dhim.inference import load_policy
 
     raw = torch.load(COMMITTED, weights_only=False)["config"]
     ck = C.load_checkpoint(str(COMMITTED))
@@ -176,7 +176,7 @@ def test_a_resumed_run_may_change_the_safety_limits_and_nothing_of_the_task():
 
 
 def test_load_policy_takes_overrides_and_can_keep_the_training_spawn():
-    from dhim.eval.policy import load_policy
+    from dhim.inference import load_policy
 
     trained = C.load_checkpoint(str(COMMITTED))["config"]["task"]["spawn"]["air_fraction"]
     pol = load_policy(str(COMMITTED), device="cpu", num_envs=2, terrain="plane",

@@ -41,7 +41,7 @@ def warp_env(exported):
     the comparison window), on a heightfield preset."""
     import dataclasses
 
-    from dhim.eval.policy import load_policy
+    from dhim.inference import load_policy
 
     def edit(cfg):
         r = dataclasses.replace

@@ -27,7 +27,7 @@ TINY = ["device=cpu", "algo.num_steps_per_env=8", "estimator.num_mini_batches=2"
 def test_one_iteration_on_the_curriculum_terrain_through_dhim_train(tmp_path):
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    from dhim.eval.policy import load_policy
+    from dhim.inference import load_policy
     from dhim.train import config_for_resume, train
 
     run = tmp_path / "run"
@@ -53,7 +53,7 @@ def test_one_iteration_on_the_curriculum_terrain_through_dhim_train(tmp_path):
     resumed = config_for_resume(compose([f"resume={old}", "max_iterations=2"]), str(old), ["max_iterations=2"])
     assert resumed.max_iterations == 2 and resumed.algo.max_iterations == 6000
     pol = load_policy(str(old), device="cpu", num_envs=2)
-    assert pol.runner.current_learning_iteration == 1
+    assert pol.iteration == 1
 
 
 def test_training_warns_once_with_the_counts_when_worlds_overflow_the_buffers():

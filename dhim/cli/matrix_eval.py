@@ -93,7 +93,8 @@ def main(argv: list[str] | None = None) -> int:
             proto[key] = val
     mcfg = load_matrix_cfg(args.config, over)
 
-    from dhim.matrix.evaluate import _env_key, _scene_order, checkpoint_env_cfg, evaluate, write_outputs, zero_action_policy
+    from dhim.inference import checkpoint_env_cfg
+    from dhim.matrix.evaluate import _env_key, _scene_order, evaluate, write_outputs, zero_action_policy
     from dhim.sim.simulator import resolve_device
 
     device = resolve_device(args.device)

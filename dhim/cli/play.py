@@ -43,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     from dhim.eval.metrics import EpisodeMetrics
-    from dhim.eval.policy import load_policy
+    from dhim.inference import eval_h_cmd, load_policy
     from dhim.eval.render import plot_estimates, render_frames, write_mp4
 
     out = Path(args.out)
@@ -51,8 +51,7 @@ def main(argv: list[str] | None = None) -> int:
     pol = load_policy(args.checkpoint, device=args.device, num_envs=args.num_envs, terrain=args.terrain,
                       sim2real=None if args.sim2real == "trained" else args.sim2real)
     env = pol.env
-    lo, hi = env.cfg.commands.h_cmd_range_m
-    h_cmd = args.h_cmd if args.h_cmd is not None else 0.5 * (lo + hi)
+    h_cmd = args.h_cmd if args.h_cmd is not None else eval_h_cmd(env.cfg.commands.h_cmd_range_m)
     env.fixed_vx_cmd = torch.full((env.num_envs,), args.speed, device=env.device)
     env.fixed_h_cmd = torch.full((env.num_envs,), h_cmd, device=env.device)
     metrics = EpisodeMetrics(env.num_envs, env.device)

@@ -26,6 +26,7 @@ import mujoco
 import numpy as np
 
 from dhim.deploy.spec import ESTIMATE_NAMES, load_spec
+from dhim.inference import eval_h_cmd  # torch-free: the rule, not the loader
 from dhim.sim.model import TERRAIN_GEOM, TERRAIN_GROUP
 
 # ---------------------------------------------------------------------------------------------
@@ -431,8 +432,7 @@ def run_episodes(rt: MujocoRuntime, episodes: int = 1, seconds: float | None = N
         raise ValueError("the runtime has no policy (MujocoRuntime(..., policy=PATH))")
     spec = rt.spec
     seconds = float(spec["episode"]["episode_length_s"] if seconds is None else seconds)
-    lo, hi = spec["commands"]["h_cmd_range_m"]
-    h_cmd = 0.5 * (lo + hi) if h_cmd is None else float(h_cmd)
+    h_cmd = eval_h_cmd(spec["commands"]["h_cmd_range_m"]) if h_cmd is None else float(h_cmd)
     max_steps = int(math.ceil(seconds / rt.dt - 1e-9))
     rng = np.random.default_rng(seed)
     res = Sim2SimResult(h_cmd=h_cmd, seconds=seconds)

@@ -201,14 +201,14 @@ def export_policy(checkpoint: str, out: str | Path = "policy.onnx") -> tuple[Pat
 
     from dhim.algo.export import export_onnx
     from dhim.checkpoint import find_checkpoint, load_checkpoint
-    from dhim.eval.policy import load_policy
+    from dhim.inference import load_policy
 
     ckpt_path = find_checkpoint(checkpoint)
     ck = load_checkpoint(ckpt_path)  # clear errors for a missing or foreign file, before any simulator
     out = Path(out)
     if out.suffix != ".onnx":
         raise ValueError(f"--out must end in .onnx, got {out}")
-    # the actor is rebuilt the way play/evaluate do it (same shape checks); the terrain does not
+    # the actor is loaded the way play/evaluate load it (same shape checks); the terrain does not
     # change the networks, so a plane keeps this cheap
     with contextlib.redirect_stdout(io.StringIO()):  # rsl-rl prints the networks
         pol = load_policy(ckpt_path, device="cpu", num_envs=1, terrain="plane")

@@ -11,7 +11,7 @@ from pathlib import Path
 import torch
 
 from dhim.eval.metrics import TABLE_COLUMNS, EpisodeMetrics, format_table
-from dhim.eval.policy import LoadedPolicy, load_policy
+from dhim.inference import LoadedPolicy, eval_h_cmd, load_policy
 from dhim.terrain.config import TERRAIN_TYPES
 
 
@@ -129,7 +129,7 @@ def evaluate_checkpoint(path: str, spec: EvalSpec) -> dict:
     def edit(env_cfg):
         nonlocal h_mid
         lo, hi = env_cfg.commands.h_cmd_range_m
-        h_mid = spec.h_cmd_m if spec.h_cmd_m is not None else 0.5 * (lo + hi)
+        h_mid = spec.h_cmd_m if spec.h_cmd_m is not None else eval_h_cmd((lo, hi))
         if not lo <= h_mid <= hi:
             warnings.warn(f"--h-cmd {h_mid} m is outside the training range [{lo}, {hi}] m", stacklevel=3)
         if spec.episode_length_s is not None:

@@ -7,7 +7,8 @@
 All trials of both tables run in one batch of worlds (the Table III row of the Table II scene
 is the same cells as that policy's Table II row, as in the paper, and is run once). Policies
 are callables ``policy(obs: TensorDict) -> actions (B, 12)``; each acts on its own contiguous
-block of worlds. ``load_checkpoint_policies`` makes them from dhim checkpoints.
+block of worlds. ``load_checkpoint_policy`` makes one from a dhim checkpoint (dhim.inference:
+the actor alone, no trainer).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from pathlib import Path
 import torch
 
 from dhim.envs.config import EnvCfg
+from dhim.inference import eval_h_cmd, load_actor
 from dhim.matrix.config import MatrixCfg
 from dhim.matrix.env import REASONS, MatrixEnv, Trials
 from dhim.matrix.virtual import SCENE_LABELS, VirtualTerrain
@@ -120,33 +122,10 @@ def _env_key(e: EnvCfg) -> tuple:
             s.kp, s.kd, s.timestep_s, s.decimation, s.torque_limit, s.robot_xml, tuple(s.terrain_collision_classes))
 
 
-def checkpoint_env_cfg(path: str) -> tuple[EnvCfg, dict]:
-    """(EnvCfg the checkpoint was trained with, its resolved config)."""
-    from omegaconf import OmegaConf
-
-    from dhim.config import build_env_cfg
-    from dhim.checkpoint import find_checkpoint, load_checkpoint
-
-    ck = load_checkpoint(find_checkpoint(path))
-    cfg = OmegaConf.create(ck["config"])
-    return build_env_cfg(cfg, num_envs=1), ck["config"]
-
-
 def load_checkpoint_policy(path: str, env: MatrixEnv) -> Policy:
     """A deterministic policy callable from a dhim checkpoint, built against ``env``'s
-    observations (rsl-rl class-name resolution through the lead's runner)."""
-    from omegaconf import OmegaConf
-
-    from dhim.checkpoint import find_checkpoint, load_checkpoint
-    from dhim.train import make_runner
-
-    p = find_checkpoint(path)
-    cfg = OmegaConf.create(load_checkpoint(p)["config"])
-    cfg.device = env.device
-    runner = make_runner(cfg, env, log_dir=None, device=env.device)
-    runner.load(p, load_cfg={"actor": True, "critic": True, "iteration": True}, map_location=env.device)
-    runner.alg.eval_mode()
-    actor = runner.alg.get_policy()
+    observations (dhim.inference.load_actor)."""
+    actor = load_actor(path, env.get_observations(), env.num_actions, env.device)
 
     def policy(obs):
         return actor(obs)
@@ -170,7 +149,7 @@ def evaluate(policies: dict[str, Policy | str], env_cfg: EnvCfg, mcfg: MatrixCfg
     pc = mcfg.protocol
     scenes = sorted({pc.table2_scene} | (set(pc.scenes) if "III" in tables else set()), key=_scene_order(pc))
     terrain = VirtualTerrain.from_presets(scenes, device=device)
-    h_cmd = pc.h_cmd_m if pc.h_cmd_m is not None else 0.5 * sum(env_cfg.commands.h_cmd_range_m)
+    h_cmd = pc.h_cmd_m if pc.h_cmd_m is not None else eval_h_cmd(env_cfg.commands.h_cmd_range_m)
     cells = protocol_cells(labels, mcfg, table3_policy, tables)
     trials, meta = build_trials(cells, mcfg, terrain, h_cmd)
     t0 = time.time()
