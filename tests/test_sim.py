@@ -245,3 +245,30 @@ def test_two_simulators_in_one_process_step_as_if_alone(device):
         torch.testing.assert_close(torch.stack(together[k]), alone[k], rtol=0, atol=0)
     if device == "cuda":
         assert torch.cuda.current_stream().cuda_stream == before
+
+
+def test_diagnostics_read_the_simulator_through_public_methods():
+    """What the diagnostic commands (dhim-blowup-probe, dhim-contact-budget) read: an observer
+    called after every physics substep with that substep's contacts current, the contact pool,
+    and the buffer sizing rule whatever the config overrides."""
+    sim = Simulator(SimCfg(njmax=500, nconmax=60), nworld=2, device="cpu")
+    assert (sim.nconmax, sim.njmax) == (60, 500)  # the configured sizes are used ...
+    ref = Simulator(SimCfg(), nworld=1, device="cpu")
+    assert sim.default_buffer_sizes() == ref.default_buffer_sizes() == (ref.nconmax, ref.njmax)  # ... the rule is not
+    assert ref.njmax == 236  # the documented default (48 contacts' rows + joint-limit and friction-loss rows)
+    _reset_all(sim, _stance(sim, 0.0))
+    seen = []
+    sim.observe_substeps(lambda s: seen.append((s.qpos[:, 2].clone(), s.per_world_counts()[0].clone(),
+                                                s.active_contacts())))
+    sim.step()
+    assert len(seen) == sim.decimation
+    geoms, dist, world = seen[-1][2]
+    n = geoms.shape[0]
+    assert n > 0 and dist.shape == world.shape == (n,)  # standing: the feet touch the plane
+    assert (geoms == sim.terrain_geom).any(-1).all() and set(world.tolist()) == {0, 1}
+    assert torch.equal(torch.bincount(world, minlength=2), seen[-1][1])  # the per-world counts, by world
+    assert set(geoms[(geoms != sim.terrain_geom)].tolist()) <= set(sim.colliding_geoms)
+    assert n == sim.contact_counts()[0]
+    sim.observe_substeps(None)
+    sim.step()
+    assert len(seen) == sim.decimation  # removed

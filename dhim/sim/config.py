@@ -34,7 +34,7 @@ class SimCfg:
     terrain_collision_classes: list[str] = field(default_factory=lambda: ["trunk", "thigh", "calf", "foot"])
     terrain_friction: float = 0.8
     #: contact pool size per world (naconmax = nconmax x nworld) and constraint rows per world;
-    #: null = derived from the model (see Simulator._buffer_sizes)
+    #: null = derived from the model (Simulator.default_buffer_sizes)
     nconmax: int | None = None
     njmax: int | None = None
     randomize_friction: bool = False  #: allocate per-world geom friction (the env writes it)

@@ -28,7 +28,7 @@ from dhim.sim.terrain_query import HeightQuery
 #: mujoco-warp 4.0.0's heightfield witness points: float32 cancellation far from the terrain's
 #: centre (metres of fake penetration: the blow-ups; dhim/sim/mjw_fixes.py). Applied before any
 #: kernel is built (warp resolves the globals at build time). DHIM_MJW_HFIELD_FIX=0 leaves
-#: mujoco-warp as it is: for comparisons (dev/blowup_probe.py), not for training.
+#: mujoco-warp as it is: for comparisons (dhim-blowup-probe), not for training.
 _FIX = os.environ.get("DHIM_MJW_HFIELD_FIX", "1")
 MJW_HFIELD_FIX = _FIX != "0" and mjw_fixes.apply()
 
@@ -70,6 +70,11 @@ class Simulator:
     ``xfrc_applied`` (world-frame force, torque at each body's CoM), ``xpos``, ``xquat``,
     ``subtree_com``, ``geom_xpos``, ``gravity`` (per-world gravity vector), ``geom_friction``
     (per world when ``cfg.randomize_friction``).
+
+    For diagnostics (the ``dhim-blowup-probe`` and ``dhim-contact-budget`` commands):
+    ``observe_substeps`` calls a function after every physics substep, ``active_contacts`` lists
+    the contact pool, ``default_buffer_sizes`` is the buffer sizing rule without the config's
+    overrides. They read the device or step without the graph: not for the training path.
     """
 
     def __init__(self, cfg: SimCfg, nworld: int, terrain: HeightField | None = None, device: str | None = None,
@@ -110,6 +115,7 @@ class Simulator:
         self.heights = HeightQuery(terrain, self.device)
         self._step_graph = None
         self._kin_graph = None
+        self._substep_observer = None
         self.reset_all()
 
     # ------------------------------------------------------------------ setup
@@ -173,9 +179,16 @@ class Simulator:
     CONTACT_BUDGET = 48
 
     def _buffer_sizes(self) -> tuple[int, int]:
-        """Contact pool and constraint rows, unless configured.
+        """Contact pool and constraint rows: the configured ``nconmax``/``njmax``, else
+        ``default_buffer_sizes()``."""
+        nconmax, njmax = self.default_buffer_sizes()
+        return int(self.cfg.nconmax or nconmax), int(self.cfg.njmax or njmax)
 
-        Measured (dev/contact_worst_case.py, CPU): worlds on the d = 1 patches of every terrain
+    def default_buffer_sizes(self) -> tuple[int, int]:
+        """(nconmax per world, njmax rows per world) that the sizing rule picks for this model
+        and contact settings, whatever ``cfg.nconmax``/``cfg.njmax`` say.
+
+        Measured (``dhim-contact-budget``, CPU): worlds on the d = 1 patches of every terrain
         type, spawns spread over the whole patch, gravity DR and disturbances on; scripted pronks
         (two push-off strengths), repeated drops from the apex of a jump to h_cmd, air spawns
         then pronking, and random flailing; 40 worlds x 400 policy steps per scenario and seed,
@@ -205,7 +218,7 @@ class Simulator:
         both with room.
         """
         ng = len(self.colliding_geoms)
-        nconmax = self.cfg.nconmax or ng + 8
+        nconmax = ng + 8
         m = self.mjm
 
         def rows(condim: int) -> int:
@@ -216,7 +229,7 @@ class Simulator:
         other_rows = max((rows(int(m.geom_condim[g])) for g in self.colliding_geoms if g not in feet), default=foot_rows)
         n_feet = 4 * len(feet)
         contact_rows = n_feet * foot_rows + (self.CONTACT_BUDGET - n_feet) * other_rows
-        njmax = self.cfg.njmax or (contact_rows + 2 * m.njnt + m.nv)
+        njmax = contact_rows + 2 * m.njnt + m.nv
         return int(nconmax), int(njmax)
 
     def _views(self) -> None:
@@ -247,6 +260,8 @@ class Simulator:
     def _physics(self) -> None:
         for _ in range(self.decimation):
             mjw.step(self.m, self.d)
+            if self._substep_observer is not None:
+                self._substep_observer(self)
         self._kinematics()
 
     def _kinematics(self) -> None:
@@ -259,7 +274,7 @@ class Simulator:
         fn = self._physics if which == "step" else self._kinematics
         attr = "_step_graph" if which == "step" else "_kin_graph"
         with self._warp_scope():
-            if not self.cfg.use_graph:
+            if not self.cfg.use_graph or self._substep_observer is not None:
                 fn()
                 return
             graph = getattr(self, attr)
@@ -277,7 +292,7 @@ class Simulator:
         physics steps with the PD law evaluated at each."""
         if ctrl is not None:
             self.ctrl.copy_(ctrl)
-        if self.cfg.use_graph and self._step_graph is None:
+        if self.cfg.use_graph and self._step_graph is None and self._substep_observer is None:
             # first call: capture (warm-up ran the physics once already) -> do it on a copy
             state = self.get_state()
             self._launch("step")
@@ -285,6 +300,13 @@ class Simulator:
             self._launch("step")
             return
         self._launch("step")
+
+    def observe_substeps(self, fn=None) -> None:
+        """Call ``fn(sim)`` after every physics substep of ``step`` (the state, contacts and
+        constraint counts of that substep are current; kinematics is not yet recomputed). While
+        an observer is set, steps run eagerly, outside the CUDA graph: for diagnostics, not
+        training. ``fn=None`` removes it."""
+        self._substep_observer = fn
 
     def forward_kinematics(self) -> None:
         """Recompute positions (xpos, subtree_com, geom_xpos) from qpos, e.g. after a reset."""
@@ -417,6 +439,13 @@ class Simulator:
         counts = torch.zeros(self.nworld + 1, dtype=torch.long, device=self.device)
         counts.index_add_(0, w, torch.ones_like(w))
         return counts[:-1], wp.to_torch(self.d.nefc).long()
+
+    def active_contacts(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(geom pairs (n, 2) long, signed distances (n,) [m], world ids (n,) long) of the n
+        contacts in the pool now. Reads the contact count from the device: for tools, not the
+        step path (``in_contact`` and ``per_world_counts`` are the sync-free queries)."""
+        n = int(self._nacon[0])
+        return self._con_geom[:n].long(), self._con_dist[:n].clone(), self._con_world[:n].long()
 
     def contact_counts(self) -> tuple[int, int]:
         """(contacts in the pool, max constraint rows of any world): reads the device."""
