@@ -175,7 +175,7 @@ class DhimRunner(OnPolicyRunner):
             f"with zero reward ({rows:.0f} past njmax={sim.njmax} constraint rows per world, {pool:.0f} with the "
             f"contact pool full: nconmax={sim.nconmax} per world, naconmax={sim.d.naconmax} in all; the rest: "
             f"height-field/CCD limits). Raise them with task.sim.njmax=<rows> / task.sim.nconmax=<contacts> "
-            "(dev/contact_worst_case.py measures the need). Counted every iteration under "
+            "(dhim-contact-budget measures the need). Counted every iteration under "
             "Sim/reset_overflow_worlds; this warning is shown once per run.", RuntimeWarning, stacklevel=2)
 
     def _log(self, it: int, end: int, steps_per_it: int, loss_dict: dict) -> None:

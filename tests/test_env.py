@@ -224,8 +224,8 @@ def test_default_buffers_hold_random_motion_on_the_curriculum_terrain():
 
 
 def test_sized_buffers_keep_their_margin_over_landings_on_the_hardest_patches():
-    """The constraint rows are sized from the measured worst case (Simulator._buffer_sizes,
-    dev/contact_worst_case.py): worlds on the d = 1 patch of every terrain type, spawned in the
+    """The constraint rows are sized from the measured worst case (Simulator.default_buffer_sizes,
+    dhim-contact-budget): worlds on the d = 1 patch of every terrain type, spawned in the
     air anywhere on the patch and pronking (real hops and landings, some falls), stay well
     inside them: no overflow, and at least 1.5x headroom over the most rows any world needed."""
     from dhim.eval.scripted import ScriptedController

@@ -2,7 +2,8 @@
 pyproject.toml (``dhim-<name>`` is ``dhim.cli.<name>:main``, dashes as underscores: ``dhim-train``,
 ``dhim-play``, ``dhim-evaluate``, ``dhim-matrix-eval``, ``dhim-export``, ``dhim-sim2sim``,
 ``dhim-bench``, ``dhim-render-terrain``, ``dhim-reward-check``, ``dhim-plot-training``,
-``dhim-compare-physics``). ``python scripts/<name>.py`` is a thin wrapper around the same ``main``.
+``dhim-compare-physics``, and the diagnostics ``dhim-blowup-probe`` and
+``dhim-contact-budget``). ``python scripts/<name>.py`` is a thin wrapper around the same ``main``.
 
 Options that override config keys outside Hydra (``dhim-bench --sim``, ``dhim-compare-physics
 --a/--b``, ``dhim-matrix-eval --set``) all take ``key=value`` items, read by

@@ -1,6 +1,6 @@
 """A fix for mujoco-warp 4.0.0's heightfield contacts, applied before any kernel is built.
 
-Found with dev/blowup_probe.py (README "Non-finite worlds"): when a sphere or capsule touches a
+Found with dhim-blowup-probe (README "Non-finite worlds"): when a sphere or capsule touches a
 heightfield prism's side (``_inflate``) or sinks deeper than its radius (``_epa_witness``),
 mujoco-warp moves the contact's witness point onto the prism's top triangle with the affine
 coordinates ``_tri_affine_coord(a, b, c, x)``, in the heightfield's frame, whose origin is the
@@ -67,7 +67,7 @@ def apply() -> bool:
     if changed:
         warnings.warn(f"dhim.sim.mjw_fixes: mujoco-warp's {', '.join(changed)} differ from the 4.0.0 sources "
                       "these fixes were written for; heightfield witness fix NOT applied (check whether "
-                      "mujoco-warp fixed them: dev/blowup_probe.py)", RuntimeWarning, stacklevel=2)
+                      "mujoco-warp fixed them: dhim-blowup-probe)", RuntimeWarning, stacklevel=2)
         return False
     _gjk._tri_affine_coord = tri_affine_coord_local
     _applied = True
