@@ -68,6 +68,18 @@ def test_a_checkpoint_whose_weights_do_not_fit_its_config_is_refused_by_name(tmp
         load_actor(ck, pol.env.get_observations(), 12)
 
 
+def test_load_policy_takes_overrides_and_can_keep_the_training_spawn():
+    from dhim.checkpoint import load_checkpoint
+    from dhim.inference import load_policy
+
+    trained = load_checkpoint(str(CHECKPOINTS[1]))["config"]["task"]["spawn"]["air_fraction"]
+    pol = load_policy(str(CHECKPOINTS[1]), device="cpu", num_envs=2, terrain="plane",
+                      overrides=["task.sim.iterations=20"], as_trained=True)
+    assert pol.env.cfg.sim.iterations == 20 and pol.env.cfg.spawn.air_fraction == trained
+    evaluation = load_policy(str(CHECKPOINTS[1]), device="cpu", num_envs=2, terrain="plane")
+    assert evaluation.env.cfg.spawn.air_fraction == 0.0  # evaluation starts on the ground
+
+
 def test_eval_h_cmd_is_the_middle_of_the_training_range():
     from dhim.inference import eval_h_cmd
 
