@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from dhim.config import build_env_cfg, compose
-from dhim.envs import rewards as R
+from dhim.envs import rewards
 from dhim.envs.lunar_pronk import OBS_DIM, LunarPronkEnv
 
 
@@ -26,18 +26,19 @@ def make_env(*overrides: str, num_envs: int = 2, **replace) -> LunarPronkEnv:
 def test_reward_terms_match_hand_computed_values():
     t = torch.tensor
     # v_thr = 0.5 sqrt(2 * 1.62 * (0.58 - 0.28)) = 0.5 * sqrt(0.972) = 0.492950...
-    v_thr = R.takeoff_velocity_threshold(t([0.58]), 0.28, 1.62, 0.5)
+    v_thr = rewards.takeoff_velocity_threshold(t([0.58]), 0.28, 1.62, 0.5)
     assert v_thr.item() == pytest.approx(0.5 * math.sqrt(2 * 1.62 * 0.30), rel=1e-6)
-    assert R.takeoff_velocity_threshold(t([0.2]), 0.28, 1.62, 0.5).item() == 0.0  # below stance: no root of < 0
-    assert R.velocity_tracking(t([0.5]), t([0.3]), 4.0).item() == pytest.approx(math.exp(-4 * 0.04))
-    reg = R.regularization(t([[1.0, 2.0]]), t([[0.5, 0.0]]), t([[0.0, 1.0]]), t([[3.0, 0.0]]), 0.1, 0.01, 0.001)
+    assert rewards.takeoff_velocity_threshold(t([0.2]), 0.28, 1.62, 0.5).item() == 0.0  # below stance: no root of < 0
+    assert rewards.velocity_tracking(t([0.5]), t([0.3]), 4.0).item() == pytest.approx(math.exp(-4 * 0.04))
+    reg = rewards.regularization(t([[1.0, 2.0]]), t([[0.5, 0.0]]), t([[0.0, 1.0]]), t([[3.0, 0.0]]), 0.1, 0.01, 0.001)
     assert reg.item() == pytest.approx(0.1 * 5 + 0.01 * (0.25 + 1) + 0.001 * 9)
-    assert R.takeoff_reward(t([1.0]), t([0.5]), 2.0).item() == pytest.approx(math.exp(-2 * 0.25))
-    assert R.flight_reward(t([0.1]), t([-0.2]), 3.0).item() == pytest.approx(-3 * (0.01 + 0.04))
-    assert R.landing_reward(t([-0.8]), t([[0.01, 0.05, 0.02, 0.0]]), 2.0).item() == pytest.approx(-0.64 - 2 * 0.05)
-    roll, pitch = R.roll_pitch_from_quat(t([[math.cos(0.15), math.sin(0.15), 0.0, 0.0]]))
+    assert rewards.takeoff_reward(t([1.0]), t([0.5]), 2.0).item() == pytest.approx(math.exp(-2 * 0.25))
+    assert rewards.flight_reward(t([0.1]), t([-0.2]), 3.0).item() == pytest.approx(-3 * (0.01 + 0.04))
+    landing = rewards.landing_reward(t([-0.8]), t([[0.01, 0.05, 0.02, 0.0]]), 2.0)
+    assert landing.item() == pytest.approx(-0.64 - 2 * 0.05)
+    roll, pitch = rewards.roll_pitch_from_quat(t([[math.cos(0.15), math.sin(0.15), 0.0, 0.0]]))
     assert roll.item() == pytest.approx(0.3, abs=1e-6) and pitch.item() == pytest.approx(0.0, abs=1e-6)
-    roll, pitch = R.roll_pitch_from_quat(t([[math.cos(-0.1), 0.0, math.sin(-0.1), 0.0]]))
+    roll, pitch = rewards.roll_pitch_from_quat(t([[math.cos(-0.1), 0.0, math.sin(-0.1), 0.0]]))
     assert pitch.item() == pytest.approx(-0.2, abs=1e-6) and roll.item() == pytest.approx(0.0, abs=1e-6)
 
 
@@ -45,15 +46,16 @@ def test_gates_partition_takeoff_flight_landing():
     h_thr, v_thr = 0.36, torch.full((5,), 0.49)
     h = torch.tensor([0.50, 0.30, 0.30, 0.30, 0.50])
     v = torch.tensor([0.00, 0.80, -0.80, 0.10, 2.00])
-    g, up, down = R.phase_indicators(h, v, h_thr, v_thr)
-    w_to, w_fl, w_la = R.phase_weights(g, up, down)
+    g, up, down = rewards.phase_indicators(h, v, h_thr, v_thr)
+    w_to, w_fl, w_la = rewards.phase_weights(g, up, down)
     # above h_thr: only flight (even moving up fast); near ground: takeoff if v > v_thr,
     # landing if v < -v_thr, none in between
     assert w_to.tolist() == [0, 1, 0, 0, 0]
     assert w_fl.tolist() == [1, 0, 0, 0, 1]
     assert w_la.tolist() == [0, 0, 1, 0, 0]
     assert torch.all(w_to + w_fl + w_la <= 1)
-    assert R.phase_indicators(torch.tensor([0.36]), torch.tensor([0.0]), 0.36, torch.tensor([0.49]))[0].item() == 1.0
+    g_at_thr = rewards.phase_indicators(torch.tensor([0.36]), torch.tensor([0.0]), 0.36, torch.tensor([0.49]))[0]
+    assert g_at_thr.item() == 1.0
 
 
 def test_peak_bonus_is_paid_once_per_jump_and_only_within_tolerance():
@@ -65,8 +67,8 @@ def test_peak_bonus_is_paid_once_per_jump_and_only_within_tolerance():
     in_flight, apex = torch.zeros(2, dtype=torch.bool), torch.zeros(2)
     for x in arc:
         h = torch.tensor([x, 0.30 + (x - 0.30) * (0.35 / 0.30)])
-        in_flight, apex, ended = R.jump_tracker_step(in_flight, apex, h, h_thr)
-        paid += R.peak_bonus(apex, h_cmd, delta, ended)
+        in_flight, apex, ended = rewards.jump_tracker_step(in_flight, apex, h, h_thr)
+        paid += rewards.peak_bonus(apex, h_cmd, delta, ended)
         n_ended += ended.float()
     assert n_ended.tolist() == [1, 1]
     assert apex[0].item() == pytest.approx(0.60) and apex[1].item() == pytest.approx(0.65)

@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from dhim.config import build_env_cfg, compose
-from dhim.envs import rewards as R
+from dhim.envs import rewards
 from dhim.eval.scripted import run_behaviours
 
 
@@ -54,10 +54,10 @@ def test_no_phase_is_the_same_terms_without_gates():
 def test_predicted_apex_and_apex_tracking_by_hand():
     t = torch.tensor
     # on the way up: h + v^2 / (2 g), with the world's own gravity
-    apex = R.predicted_apex(t([0.40, 0.40]), t([0.81, 0.81]), t([True, True]), t([0.40, 0.40]), t([1.62, 0.81]))
+    apex = rewards.predicted_apex(t([0.40, 0.40]), t([0.81, 0.81]), t([True, True]), t([0.40, 0.40]), t([1.62, 0.81]))
     assert apex.tolist() == pytest.approx([0.40 + 0.81 ** 2 / 3.24, 0.40 + 0.81 ** 2 / 1.62])
     # on the way down: the highest point of this flight
-    assert R.predicted_apex(t([0.45]), t([-0.5]), t([True]), t([0.58]), t([1.62])).item() == pytest.approx(0.58)
+    assert rewards.predicted_apex(t([0.45]), t([-0.5]), t([True]), t([0.58]), t([1.62])).item() == pytest.approx(0.58)
     # not in flight: only the ballistic part (no memory of an earlier jump)
-    assert R.predicted_apex(t([0.30]), t([-0.1]), t([False]), t([0.60]), t([1.62])).item() == pytest.approx(0.30)
-    assert R.apex_tracking(t([0.65]), t([0.55]), 0.1).item() == pytest.approx(math.exp(-1.0))
+    assert rewards.predicted_apex(t([0.30]), t([-0.1]), t([False]), t([0.60]), t([1.62])).item() == pytest.approx(0.30)
+    assert rewards.apex_tracking(t([0.65]), t([0.55]), 0.1).item() == pytest.approx(math.exp(-1.0))

@@ -12,8 +12,8 @@ import torch.nn as nn
 import torch.nn.functional as F
 from rsl_rl.modules import MLP, EmpiricalNormalization
 
-from dhim.estimator import losses as L
 from dhim.estimator.config import ESTIMATE_NAMES, REDUCED_FRAME_SLICE, EstimatorCfg
+from dhim.estimator.losses import info_nce_masked, per_estimate_mse, regression_loss
 from dhim.utils.config import ConfigError, from_dict
 
 
@@ -146,8 +146,8 @@ class DualHorizonEstimator(nn.Module):
         cfg = self.cfg
         estimates, latents = self.encode(short_hist, long_hist)
         out: dict[str, torch.Tensor] = {}
-        out["reg"] = L.regression_loss(estimates, est_target)
-        out["mse"] = L.per_estimate_mse(estimates.detach(), est_target)
+        out["reg"] = regression_loss(estimates, est_target)
+        out["mse"] = per_estimate_mse(estimates.detach(), est_target)
         total = cfg.lambda_reg * out["reg"]
         batch = estimates.shape[0]
         keep = min(batch, cfg.infonce_max_batch)
@@ -162,7 +162,7 @@ class DualHorizonEstimator(nn.Module):
                 lat, tgt, ok = latents[branch][rows], frames[rows], valid[rows]
             else:
                 lat, tgt, ok = latents[branch], frames, valid
-            nce = L.info_nce_masked(lat, self.target(tgt), ok, cfg.tau)
+            nce = info_nce_masked(lat, self.target(tgt), ok, cfg.tau)
             out[f"nce_{branch}"] = nce
             out[f"nce_{branch}_samples"] = ok.sum().to(estimates.dtype)
             total = total + cfg.lambda_nce(branch) * nce

@@ -120,7 +120,6 @@ class MatrixEnv(LunarPronkEnv):
         self.cable_slack_steps = z(n)
         self.belt_speed_sum = z(n)
         self.avatar_distance = z(n)
-        self.reason = z(n, dtype=torch.long)
         self.off_deck = z(n, dtype=torch.bool)
         self.deck_xy = z(n, 2)
         self._matrix_ready = True
