@@ -32,7 +32,8 @@ def test_the_blowup_probe_replays_a_policy_step_exactly(tmp_path, capsys):
 def test_the_blowup_probe_runs_random_actions_without_a_checkpoint(capsys):
     from dhim.cli.blowup_probe import main
 
-    assert main(["--num-envs", "2", "--steps", "2", "--terrain", "plane", "--quiet", "--set", "task.sim.iterations=20"]) == 0
+    assert main(["--num-envs", "2", "--steps", "2", "--terrain", "plane", "--quiet",
+                 "--set", "task.sim.iterations=20"]) == 0
     out = capsys.readouterr().out
     assert "'iterations': 20" in out and "random actions N(0, 1)" in out and "non-finite: 0" in out
 

@@ -82,7 +82,8 @@ def _setup(args):
     from dhim.config import build_env_cfg, compose
     from dhim.envs.lunar_pronk import LunarPronkEnv
 
-    cfg = compose(["device=cpu", f"seed={args.seed}", *([f"terrain={args.terrain}"] if args.terrain else []), *args.set])
+    terrain = [f"terrain={args.terrain}"] if args.terrain else []
+    cfg = compose(["device=cpu", f"seed={args.seed}", *terrain, *args.set])
     env = LunarPronkEnv(build_env_cfg(cfg, num_envs=args.num_envs), device="cpu", episode_extras="accumulate")
     g = torch.Generator().manual_seed(args.seed)
     return env, (lambda obs: args.action_std * torch.randn(env.num_envs, env.num_actions, generator=g)), cfg
@@ -115,8 +116,9 @@ def replay(env, pre: dict, w: int, post_speed: float, post_qpos, replay_sim, nam
               f"{np.abs(efc_f).max() if nefc else 0:.3g}, -> trunk speed {np.linalg.norm(r.d.qvel.numpy()[0, :3]):.2f}")
         for ci, (g, d) in enumerate(zip(geoms.tolist(), dist.tolist())):
             other = g[1] if g[0] == s.terrain_geom else g[0]
-            print(f"      {name(s.mjm, other)} d={d * 100:.1f}cm n=({fr[ci, 0, 0]:.2f},{fr[ci, 0, 1]:.2f},{fr[ci, 0, 2]:.2f}) "
-                  f"p=({pos[ci, 0]:.3f},{pos[ci, 1]:.3f},{pos[ci, 2]:.3f})")
+            nrm, p = fr[ci, 0], pos[ci]
+            print(f"      {name(s.mjm, other)} d={d * 100:.1f}cm n=({nrm[0]:.2f},{nrm[1]:.2f},{nrm[2]:.2f}) "
+                  f"p=({p[0]:.3f},{p[1]:.3f},{p[2]:.3f})")
     r.forward_kinematics()
     print(f"  replay after the step: speed {float(r.qvel[0, :3].norm()):.2f} (recorded {post_speed:.2f}); "
           f"max|qpos diff| {float((r.qpos[0] - post_qpos).abs().max()):.2g}")
@@ -210,7 +212,8 @@ def main(argv: list[str] | None = None) -> int:
                 x0 = pre["qpos"][w]
                 up = float(1 - 2 * (x0[4] ** 2 + x0[5] ** 2))
                 print(f"\n=== t={t} world {w}: speed before {float(pre['qvel'][w, :3].norm()):.2f} m/s, after "
-                      f"{float(sp[w]):.2f} m/s (max|qd| {float(v[w, 6:].abs().max()):.1f}, |w| {float(v[w, 3:6].norm()):.1f}); "
+                      f"{float(sp[w]):.2f} m/s (max|qd| {float(v[w, 6:].abs().max()):.1f}, "
+                      f"|w| {float(v[w, 3:6].norm()):.1f}); "
                       f"trunk z {float(x0[2]):.3f}, upright {up:.2f}, "
                       f"g {float(-pre['grav'][w % pre['grav'].shape[0], 2]):.2f}, "
                       f"xfrc {pre['xfrc'][w, s.trunk_body, :3].tolist()}")
@@ -221,10 +224,11 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\n{n} worlds x {args.steps} steps = {sp.numel()} world-steps, seed {args.seed}, "
           f"{' '.join(args.set) or ('checkpoint settings' if args.checkpoint else 'default config')}"
           f"{'' if args.checkpoint else f', random actions N(0, {args.action_std:g})'}")
-    print(f"trunk speed > 5 m/s: {int((sp > 5).sum())}, > 10 m/s: {int((sp > 10).sum())}, > 50 m/s: {int((sp > 50).sum())}, "
-          f"non-finite: {nonfinite}; speed q0.999 {float(torch.quantile(sp.flatten().clamp(max=1e3).double(), 0.999)):.2f}")
-    print(f"onsets (a world crossing from below): > 5 m/s {onsets[5.0]}, > 10 m/s {onsets[10.0]}; contacts deeper than 5 cm "
-          f"at the policy steps' last substep: {deep} ("
+    q999 = float(torch.quantile(sp.flatten().clamp(max=1e3).double(), 0.999))
+    print(f"trunk speed > 5 m/s: {int((sp > 5).sum())}, > 10 m/s: {int((sp > 10).sum())}, "
+          f"> 50 m/s: {int((sp > 50).sum())}, non-finite: {nonfinite}; speed q0.999 {q999:.2f}")
+    print(f"onsets (a world crossing from below): > 5 m/s {onsets[5.0]}, > 10 m/s {onsets[10.0]}; "
+          f"contacts deeper than 5 cm at the policy steps' last substep: {deep} ("
           + ", ".join(f"{k} {len(v)}, deepest {min(v) * 100:.1f} cm" for k, v in sorted(deep_by.items())) + ")")
     if args.save:
         torch.save({"events": saved, "sim": OmegaConf.to_container(cfg.task.sim, resolve=True),
