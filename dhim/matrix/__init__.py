@@ -8,7 +8,7 @@ suspension on a treadmill and tilting platform in MuJoCo-Warp, and the Tables II
   (the avatar on the virtual terrain and the law that drives the rig).
 - ``virtual``: the four terrain scenes as the twin's virtual world.
 - ``env``: ``MatrixEnv``, lunar_pronk's observations/terminations on the testbed.
-- ``evaluate`` / ``cli``: the protocol, Tables II and III.
+- ``evaluate``: the protocol, Tables II and III (its command: dhim.cli.matrix_eval).
 """
 
 from dhim.matrix.config import MatrixCfg, load_matrix_cfg
