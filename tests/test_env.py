@@ -279,17 +279,17 @@ def test_sized_buffers_keep_their_margin_over_landings_on_the_hardest_patches():
     ctrl.reset(torch.ones(18, dtype=torch.bool))
     max_con = torch.zeros(18, dtype=torch.long)
     max_rows = torch.zeros(18, dtype=torch.long)
-    landings = torch.zeros(18)
+    touched_down = torch.zeros(18, dtype=torch.bool)
     for _ in range(75):
         _, _, dones, _ = env.step(ctrl())
         con, rows = env.sim.per_world_counts()
         max_con, max_rows = torch.maximum(max_con, con), torch.maximum(max_rows, rows)
-        landings = torch.where(dones, landings + env.last_episode["landings"], landings)
+        # the spawn's drop ends at its touchdown (no jump, no landing for the stats, but an impact)
+        touched_down |= ~env.jump_state.spawn
         ctrl.reset(dones)
-    landings += env.landings
     stats = env.pop_episode_stats()
     assert stats["reset_overflow_worlds"] == 0 and stats["reset_nonfinite_worlds"] == 0
-    assert (landings >= 1).float().mean() > 0.8 and max_con.max() >= 12  # multi-contact landings happened
+    assert touched_down.float().mean() > 0.8 and max_con.max() >= 12  # multi-contact landings happened
     assert 1.5 * int(max_rows.max()) <= env.sim.njmax, (max_con.tolist(), max_rows.tolist(), env.sim.njmax)
     # and the sizing keeps 1.5x over the worst the measurement found (a fall: 137 rows default, 141 with
     # the fast pyramidal settings), for both settings
