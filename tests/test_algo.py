@@ -161,6 +161,11 @@ def test_estimator_update_changes_only_the_estimator():
 def test_estimator_update_queues_without_a_host_read():
     """The estimator's whole update (pre-update MSE, minibatches, normalizer) leaves its numbers on
     the device; update() then reads them (and the KLs) in one go."""
+    import os
+
+    import rsl_rl.modules.normalization
+
+    import dhim
     from dhim.utils.sync_check import HostSyncRecorder
 
     alg = build("dual")
@@ -168,10 +173,13 @@ def test_estimator_update_queues_without_a_host_read():
     data = alg._rollout_tensors()
     with HostSyncRecorder() as rec:
         stats = alg._update_estimator(data)
-    ours = [e for e in rec.events if "/dhim/" in e[1]]
+    # dhim's own files, by the package's directory (not a "/dhim/" substring: a checkout in a
+    # folder named dhim with its venv inside has rsl-rl's files under .../dhim/.venv/...)
+    ours = rec.events_in(dhim)
     assert ours == [], ours[:3]
     # what remains is rsl-rl's normalizer making its batch count from a host int, once per update
-    assert len(rec.events) <= 1 and all("rsl_rl/modules/normalization.py" in e[1] for e in rec.events)
+    normalizer = rsl_rl.modules.normalization.__file__
+    assert len(rec.events) <= 1 and all(os.path.samefile(e.filename, normalizer) for e in rec.events), rec.events
     assert all(isinstance(v, torch.Tensor) and v.dim() == 0 for v in stats.values())
     assert stats["est_total"].item() > 0
 

@@ -68,8 +68,11 @@ def test_flat_patch_gives_zero_tilt():
     h = torch.full((3, 4), 0.37)
     n = T.fit_normal(T.ray_offsets(DX, DY), h)
     phi, theta = T.tilt_from_normal(n)
-    assert torch.equal(n, torch.tensor([[0.0, 0.0, 1.0]] * 3))
-    assert torch.all(phi == 0) and torch.all(theta == 0)
+    # a least-squares fit: exact in exact arithmetic, ~1e-17 off in floats (its rounding depends on
+    # the CPU's BLAS kernels, so no bit pattern is asserted)
+    torch.testing.assert_close(n, torch.tensor([[0.0, 0.0, 1.0]] * 3), rtol=0.0, atol=1e-6)
+    torch.testing.assert_close(phi, torch.zeros_like(phi), rtol=0.0, atol=1e-6)
+    torch.testing.assert_close(theta, torch.zeros_like(theta), rtol=0.0, atol=1e-6)
 
 
 def test_heights_off_a_plane_give_the_least_squares_plane():

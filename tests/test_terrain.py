@@ -116,7 +116,8 @@ def test_fbm_octave_amplitude_is_a_k():
         assert o.std() == pytest.approx(PERLIN_UNIT_STD * a_k, rel=0.05)
     assert octs[1].std() / octs[0].std() == pytest.approx(CFG.perlin_gain, rel=0.08)
     field = fbm_2d((FFT_N, FFT_N), CELL, F0_PER_M, CFG.perlin_lacunarity, CFG.perlin_gain, CFG.perlin_octaves, z, rng(5))
-    np.testing.assert_array_equal(field, octs.sum(axis=0))
+    # the same octaves summed (numpy's sum order is not fbm_2d's: equal to rounding, not bitwise)
+    np.testing.assert_allclose(field, octs.sum(axis=0), rtol=0.0, atol=1e-12)
 
 
 def test_perlin_patch_has_f0_lattice_periods_per_patch():

@@ -19,10 +19,16 @@ first caller outside torch and this module.
 
 from __future__ import annotations
 
+import os
 import traceback
+from typing import NamedTuple
 
 import torch
 from torch.overrides import TorchFunctionMode
+
+#: torch's own package directory: frames inside it are not "the caller" (matched as a path
+#: prefix, not as a "/torch/" substring, which a checkout in a folder named torch would match)
+_TORCH_DIR = os.path.dirname(os.path.realpath(torch.__file__)) + os.sep
 
 HOST_READS = frozenset({"item", "tolist", "cpu", "numpy", "__bool__", "__int__", "__float__", "__index__",
                         "__complex__", "__repr__", "__str__", "__format__"})
@@ -55,25 +61,58 @@ def sync_reason(func, args: tuple, kwargs: dict) -> str | None:
     return None
 
 
-def _caller() -> str:
-    here = __file__
+class SyncEvent(NamedTuple):
+    """One call that would synchronise: why, ``"file:line (function)"`` of the first caller
+    outside torch and this module, and that caller's file (real path) on its own."""
+
+    reason: str
+    caller: str
+    filename: str
+
+
+def is_under(filename: str, directory: str) -> bool:
+    """Whether ``filename`` lies inside ``directory`` (real paths, a whole-directory prefix:
+    ``/x/dhim`` does not contain ``/x/dhim-old/a.py``, nor ``/x/dhim/.venv/.../rsl_rl/a.py`` when
+    ``directory`` is a package whose site-packages sit inside the checkout: see ``in_package``)."""
+    d = os.path.realpath(directory).rstrip(os.sep) + os.sep
+    return os.path.realpath(filename).startswith(d)
+
+
+def in_package(filename: str, module) -> bool:
+    """Whether ``filename`` is a source file of the package ``module`` (e.g. ``dhim``): inside
+    its directory and not inside a site-packages/dist-packages folder below it (a venv made in
+    the checkout holds other packages' files under the same prefix)."""
+    root = os.path.dirname(os.path.realpath(module.__file__))
+    if not is_under(filename, root):
+        return False
+    rest = os.path.realpath(filename)[len(root):].split(os.sep)
+    return not any(part in ("site-packages", "dist-packages") for part in rest)
+
+
+def _caller() -> tuple[str, str]:
+    here = os.path.realpath(__file__)
     for fr in reversed(traceback.extract_stack()[:-2]):
-        f = fr.filename
-        if f != here and "/torch/" not in f:
-            return f"{f}:{fr.lineno} ({fr.name})"
-    return "?"
+        f = os.path.realpath(fr.filename)
+        if f != here and not f.startswith(_TORCH_DIR):
+            return f"{fr.filename}:{fr.lineno} ({fr.name})", f
+    return "?", ""
 
 
 class HostSyncRecorder(TorchFunctionMode):
-    """``with HostSyncRecorder() as rec: ...`` then ``rec.events``: (reason, caller) pairs."""
+    """``with HostSyncRecorder() as rec: ...`` then ``rec.events``: ``SyncEvent`` (reason,
+    caller, filename) tuples; ``rec.events_in(dhim)`` keeps those whose caller is dhim's own code."""
 
     def __init__(self) -> None:
         super().__init__()
-        self.events: list[tuple[str, str]] = []
+        self.events: list[SyncEvent] = []
+
+    def events_in(self, module) -> list[SyncEvent]:
+        """The events whose caller is a source file of the package ``module`` (``in_package``)."""
+        return [e for e in self.events if e.filename and in_package(e.filename, module)]
 
     def __torch_function__(self, func, types, args=(), kwargs=None):
         kwargs = kwargs or {}
         why = sync_reason(func, args, kwargs)
         if why is not None:
-            self.events.append((why, _caller()))
+            self.events.append(SyncEvent(why, *_caller()))
         return func(*args, **kwargs)
