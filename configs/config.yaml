@@ -18,6 +18,7 @@ resume: null          # a run dir or a model_*.pt to continue from (same config)
 save_interval: 50     # checkpoint every N iterations (and at the end)
 log_dir: null         # null: the Hydra run dir
 time_limit_min: null  # stop (with a checkpoint) after this many minutes of training; resume= continues
+allow_unfixed_hfield: false  # train on a heightfield even when dhim's mujoco-warp fix is refused (dhim/sim/mjw_fixes.py)
 
 hydra:
   run:

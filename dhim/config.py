@@ -19,7 +19,7 @@ CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs"
 CPU_DEFAULT_NUM_ENVS = 16
 GPU_DEFAULT_NUM_ENVS = 4096
 TOP_LEVEL_KEYS = {"task", "terrain", "reward", "sim2real", "estimator", "algo", "num_envs", "max_iterations",
-                  "seed", "device", "resume", "save_interval", "log_dir", "time_limit_min"}
+                  "seed", "device", "resume", "save_interval", "log_dir", "time_limit_min", "allow_unfixed_hfield"}
 
 
 def compose(overrides: list[str] | None = None) -> DictConfig:

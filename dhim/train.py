@@ -61,6 +61,10 @@ class DhimRunner(OnPolicyRunner):
         self.time_limit_s = time_limit_s  #: stop (with a checkpoint) once a learn() call ran this long
         self.stop_requested = False  #: set by SIGTERM/SIGINT: finish the iteration, save, return
         self._overflow_warned = False
+        from dhim.sim import mjw_fixes, simulator  # noqa: F401  (importing simulator applies the fix)
+
+        #: whether mujoco-warp's heightfield fix was on in this process (checkpoint, TensorBoard)
+        self.mjw_hfield_fix = (mjw_fixes.STATUS or mjw_fixes.ensure()).as_dict()
 
     def _configure_multi_gpu(self) -> None:
         """rsl-rl's multi-GPU setup (NCCL, one ``cuda:<local rank>`` per process); with
@@ -109,6 +113,11 @@ class DhimRunner(OnPolicyRunner):
 
             os.makedirs(self.log_dir, exist_ok=True)
             self.writer = SummaryWriter(log_dir=self.log_dir, flush_secs=10)
+        if self.writer is not None:  # was the heightfield fix on (1) or not (0), and why
+            fix = self.mjw_hfield_fix
+            self.writer.add_scalar("Sim/mjw_hfield_fix", 1.0 if fix["applied"] else 0.0, self.current_learning_iteration)
+            self.writer.add_text("Sim/mjw_hfield_fix", f"{fix['state']} (mujoco-warp {fix['mujoco_warp_version']}): "
+                                 f"{fix['reason']}", self.current_learning_iteration)
         obs = env.get_observations().to(dev)
         alg.train_mode()
         if self.is_distributed:
@@ -249,6 +258,7 @@ class DhimRunner(OnPolicyRunner):
             "dhim_checkpoint_version": CHECKPOINT_VERSION,
             "total_steps": self.total_steps,
             "total_time_s": self.total_time,
+            "mjw_hfield_fix": self.mjw_hfield_fix,  # the fix's state in the process that wrote this
         })
         tmp = path + ".tmp"
         torch.save(d, tmp)
@@ -271,6 +281,45 @@ def make_runner(cfg: DictConfig, env, log_dir: str | None, device: str | None = 
                       time_limit_s=None if limit is None else 60.0 * float(limit))
 
 
+#: the header line of a run's config.yaml that records the heightfield fix (a YAML comment, so the
+#: file stays a plain config; ``fix_from_config_yaml`` reads it back)
+FIX_HEADER = "# mjw_hfield_fix: "
+
+
+def config_yaml(cfg: DictConfig, fix) -> str:
+    """A run's config.yaml: the resolved config, headed by whether mujoco-warp's heightfield fix was on."""
+    import json
+
+    return (f"{FIX_HEADER}{json.dumps(fix.as_dict(), sort_keys=True)}\n"
+            f"# ({fix.describe()})\n" + OmegaConf.to_yaml(cfg, resolve=True))
+
+
+def fix_from_config_yaml(text: str) -> dict | None:
+    """The heightfield fix's record in a run's config.yaml (None for runs written before it)."""
+    import json
+
+    for line in text.splitlines():
+        if line.startswith(FIX_HEADER):
+            return json.loads(line[len(FIX_HEADER):])
+    return None
+
+
+def _require_hfield_fix(cfg: DictConfig, env_cfg, ckpt: str | None):
+    """Refuse to train on a heightfield when mujoco-warp's fix is not in place (unless the user
+    opted out: allow_unfixed_hfield=true or DHIM_MJW_HFIELD_FIX=0); say so when a resumed run's
+    checkpoint was trained in another state."""
+    from dhim.sim import mjw_fixes, simulator  # noqa: F401  (importing simulator applies the fix)
+
+    fix = mjw_fixes.require(bool(cfg.get("allow_unfixed_hfield", False)),
+                            has_heightfield=env_cfg.terrain.kind != "plane")
+    if ckpt is not None:
+        then = load_checkpoint(ckpt).get("mjw_hfield_fix")
+        if then is not None and then.get("state") != fix.state:
+            print(f"[dhim] note: {ckpt} was trained with the heightfield fix {then.get('state')} (mujoco-warp "
+                  f"{then.get('mujoco_warp_version')}); this run has it {fix.state}", flush=True)
+    return fix
+
+
 def train(cfg: DictConfig, run_dir: str, overrides: list[str] | None = None) -> DhimRunner:
     """The main job: build env and runner, resume if asked, learn, checkpoint. ``overrides``
     are the command-line ones (a resumed run checks them against its checkpoint)."""
@@ -290,6 +339,7 @@ def train(cfg: DictConfig, run_dir: str, overrides: list[str] | None = None) -> 
         torch.cuda.set_device(local)
     device, num_envs = resolve_device_and_envs(cfg)
     env_cfg = build_env_cfg(cfg, num_envs=num_envs)
+    fix = _require_hfield_fix(cfg, env_cfg, ckpt)
     if world > 1:  # different seeds per rank, one simulator per rank on its own GPU
         import dataclasses
 
@@ -298,10 +348,11 @@ def train(cfg: DictConfig, run_dir: str, overrides: list[str] | None = None) -> 
     log_dir = str(cfg.log_dir) if cfg.get("log_dir") else run_dir
     if rank == 0:
         os.makedirs(log_dir, exist_ok=True)
-        (Path(log_dir) / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+        (Path(log_dir) / "config.yaml").write_text(config_yaml(cfg, fix))
     print(f"[dhim] device {device}, {num_envs} envs, terrain {env_cfg.terrain.kind}, "
           f"estimator {cfg.estimator.variant}, reward {'phase' if env_cfg.reward.gated else 'no_phase'}, "
           f"sim2real {env_cfg.sim2real.name}; run dir {log_dir}", flush=True)
+    print(f"[dhim] {fix.describe()}", flush=True)
     env = LunarPronkEnv(env_cfg, device=device, episode_extras="accumulate")
     runner = make_runner(cfg, env, log_dir=log_dir if rank == 0 else None, device=device)
 

@@ -10,7 +10,6 @@ return device tensors that the caller reads when it logs.
 from __future__ import annotations
 
 import contextlib
-import os
 import warnings
 
 import mujoco
@@ -25,12 +24,14 @@ from dhim.sim.config import ROBOT_COLLISION_CLASSES, SimCfg
 from dhim.sim.model import FOOT_GEOMS, JOINT_NAMES, TERRAIN_GEOM, TERRAIN_GROUP, HeightField, build_model, resolve_path
 from dhim.sim.terrain_query import HeightQuery
 
-#: mujoco-warp 4.0.0's heightfield witness points: float32 cancellation far from the terrain's
-#: centre (metres of fake penetration: the blow-ups; dhim/sim/mjw_fixes.py). Applied before any
-#: kernel is built (warp resolves the globals at build time). DHIM_MJW_HFIELD_FIX=0 leaves
-#: mujoco-warp as it is: for comparisons (dev/blowup_probe.py), not for training.
-_FIX = os.environ.get("DHIM_MJW_HFIELD_FIX", "1")
-MJW_HFIELD_FIX = _FIX != "0" and mjw_fixes.apply()
+#: mujoco-warp's heightfield witness points (4.0.0, 4.1.0): float32 cancellation far from the
+#: terrain's centre (metres of fake penetration: the blow-ups; dhim/sim/mjw_fixes.py). Applied
+#: before any kernel is built (warp resolves the globals at build time); never raises here: a
+#: refusal is a warning and MJW_HFIELD_FIX_STATUS, and training refuses a heightfield without it
+#: (mjw_fixes.require). DHIM_MJW_HFIELD_FIX=0 leaves mujoco-warp as it is: for comparisons
+#: (dev/blowup_probe.py), or an explicit opt-out.
+MJW_HFIELD_FIX_STATUS = mjw_fixes.ensure()
+MJW_HFIELD_FIX = MJW_HFIELD_FIX_STATUS.applied
 
 #: overflows that mean results were truncated: the world's step is not trustworthy
 BUFFER_OVERFLOWS = int(
