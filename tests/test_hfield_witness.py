@@ -1,19 +1,27 @@
-"""mujoco-warp 4.0.0's heightfield witness points, as fixed by dhim/sim/mjw_fixes.py (CPU).
+"""mujoco-warp's heightfield witness points (4.0.0 and 4.1.0), as fixed by dhim/sim/mjw_fixes.py,
+on the CPU and, where there is one, on a CUDA device.
 
 Without the fix (``DHIM_MJW_HFIELD_FIX=0 pytest tests/test_hfield_witness.py``) every test here
 fails: the affine coordinates come out ~5 % off 80 m from the terrain's centre, and the A1
 standing 3 cm deep there leaves at 27-150 m/s after one 5 ms step with contacts of 10-14 m
 "penetration".
+
+On a GPU host without pytest the same checks run as a script and print one JSON line per device:
+``python tests/test_hfield_witness.py [--device cuda]`` (exit status 1 when a check fails).
 """
 
 from __future__ import annotations
 
-import mujoco
-import mujoco_warp as mjw
 import numpy as np
-import pytest
 import torch
 import warp as wp
+
+try:  # the script form below runs without pytest (a GPU host's bare environment)
+    import pytest
+except ImportError:  # pragma: no cover
+    pytest = None
+
+import mujoco_warp as mjw
 from mujoco_warp._src import collision_gjk
 
 from dhim.sim import mjw_fixes
@@ -22,9 +30,26 @@ from dhim.sim.config import SimCfg
 from dhim.sim.model import HeightField
 from dhim.sim.simulator import Simulator
 
+#: the feet 3 cm deep at the centre and ~81 m from it; the speed after one step must stay below
+#: this (fixed: 0.07-0.31 m/s; unfixed: 27-150 m/s) and no contact may claim more than 6 cm
+MAX_SPEED_MPS, MIN_DIST_M = 0.5, -0.06
+FAR_XY = [(60.03, 60.01), (117.0, 116.98), (3.0, 3.04), (117.03, 2.99)]
+
+
+def _cuda_usable() -> bool:
+    return torch.cuda.is_available() and wp.get_cuda_device_count() > 0
+
+
+if pytest is not None:
+    DEVICES = ["cpu", pytest.param("cuda:0", marks=pytest.mark.skipif(not _cuda_usable(), reason="no CUDA device"))]
+    parametrize_devices = pytest.mark.parametrize("device", DEVICES)
+else:  # pragma: no cover
+    def parametrize_devices(f):
+        return f
+
 
 def test_fixes_are_in_place():
-    assert simulator_module.MJW_HFIELD_FIX, "dhim.sim.mjw_fixes.apply() did not run or refused (see its warning)"
+    assert simulator_module.MJW_HFIELD_FIX, f"the fix is not in place: {simulator_module.MJW_HFIELD_FIX_STATUS}"
     assert collision_gjk._tri_affine_coord is mjw_fixes.tri_affine_coord_local
 
 
@@ -35,10 +60,10 @@ def _affine_kernel(tri: wp.array(dtype=wp.vec3), p: wp.array(dtype=wp.vec3), out
     out[i] = collision_gjk._tri_affine_coord(tri[3 * i], tri[3 * i + 1], tri[3 * i + 2], p[i])
 
 
-def test_affine_coordinates_exact_far_from_the_heightfield_centre():
+def affine_coordinate_errors(device: str) -> np.ndarray:
     """A heightfield top triangle (0.1 m cell) at (-27.7, 51.3) m from the terrain's centre, as in
-    the first blow-up caught (dev/blowup_probe.py), and at the far corner of a 100 x 180 m
-    terrain: the coordinates of a point inside it, against float64."""
+    the first blow-up caught (dev/blowup_probe.py), at the far corner of a 100 x 180 m terrain and
+    near the centre: the error of the coordinates of a point inside it, against float64."""
     corners = [(-27.7, 51.3, 0.02), (49.9, 89.9, -0.31), (3.0, 4.0, 0.1)]
     tris, pts, ref = [], [], []
     for x, y, z in corners:
@@ -49,48 +74,86 @@ def test_affine_coordinates_exact_far_from_the_heightfield_centre():
         tris += [a, b, c]
         pts.append(p)
         ref.append(lam)
-    tri = wp.array(np.array(tris, np.float32), dtype=wp.vec3, device="cpu")
-    p = wp.array(np.array(pts, np.float32), dtype=wp.vec3, device="cpu")
-    out = wp.zeros(len(pts), dtype=wp.vec3, device="cpu")
-    wp.launch(_affine_kernel, dim=len(pts), inputs=[tri, p, out], device="cpu")
-    err = np.abs(out.numpy() - np.array(ref)).max(-1)
+    tri = wp.array(np.array(tris, np.float32), dtype=wp.vec3, device=device)
+    p = wp.array(np.array(pts, np.float32), dtype=wp.vec3, device=device)
+    out = wp.zeros(len(pts), dtype=wp.vec3, device=device)
+    wp.launch(_affine_kernel, dim=len(pts), inputs=[tri, p, out], device=device)
+    return np.abs(out.numpy() - np.array(ref)).max(-1)
+
+
+@parametrize_devices
+def test_affine_coordinates_exact_far_from_the_heightfield_centre(device):
+    err = affine_coordinate_errors(device)
     # float32 rounding of the inputs alone allows ~1e-4 here (|p| ~ 100 m, cell 0.1 m); the
     # unfixed function is off by 1e-2 - 1e-1
     assert (err < 2e-3).all(), err
 
 
-@pytest.fixture(scope="module")
-def far_sim():
+def far_sim(device: str) -> Simulator:
     """A1 worlds on a flat 120 m x 120 m heightfield (0.1 m cells, prisms ~0.5 m tall as on the
     curriculum terrain), one 5 ms physics step per call, the GPU runs' fast contact settings."""
     h = np.zeros((1201, 1201), np.float32)
     h[0, 0] = -0.5
     cfg = SimCfg(decimation=1, use_graph=False, cone="pyramidal", impratio=1.0, foot_condim=3, iterations=15,
                  ls_iterations=10)
-    return Simulator(cfg, 4, HeightField(h, 0.1), "cpu")
+    return Simulator(cfg, len(FAR_XY), HeightField(h, 0.1), device)
 
 
-def _stand_feet_in(sim: Simulator, xy: list[tuple[float, float]], depth: float) -> None:
+def stand_feet_in(sim: Simulator, xy: list[tuple[float, float]], depth: float) -> None:
     n = sim.nworld
     q = sim.stance_qpos_t.expand(n, -1).clone()
-    q[:, :2] = torch.tensor(xy)
-    mask = torch.ones(n, dtype=torch.bool)
+    q[:, :2] = torch.tensor(xy, device=sim.device)
+    mask = torch.ones(n, dtype=torch.bool, device=sim.device)
     sim.reset_worlds(mask, q, torch.zeros_like(sim.qvel), ctrl=sim.stance_ctrl_t.expand(n, -1))
     sole = sim.geom_xpos[:, sim.foot_geoms, 2].min(-1).values - float(sim.mjm.geom_size[sim.foot_geoms[0], 0])
     q[:, 2] -= sole + depth
     sim.reset_worlds(mask, q, torch.zeros_like(sim.qvel), ctrl=sim.stance_ctrl_t.expand(n, -1))
 
 
-def test_feet_deep_in_far_from_the_centre_do_not_explode(far_sim):
+def feet_deep_in_far_from_the_centre(device: str) -> dict:
     """Feet 3 cm into the ground (the sphere centres 1 cm under it: mujoco-warp's EPA path) at
-    the centre and 81 m from it. Unfixed: 27-150 m/s after one step (contacts of -10 to -14 m)."""
-    sim = far_sim
-    _stand_feet_in(sim, [(60.03, 60.01), (117.0, 116.98), (3.0, 3.04), (117.03, 2.99)], depth=0.03)
+    the centre and 81 m from it, one 5 ms step: the trunks' speeds and the deepest contact."""
+    sim = far_sim(device)
+    stand_feet_in(sim, FAR_XY, depth=0.03)
     mjw.step(sim.m, sim.d)
-    speed = sim.qvel[:, :3].norm(dim=-1)
+    speed = sim.qvel[:, :3].norm(dim=-1).cpu()
     nc = int(sim.d.nacon.numpy()[0])
-    dist = sim.d.contact.dist.numpy()[:nc]
-    assert (speed < 0.5).all(), speed
+    return {"speed_after_one_step_mps": speed.tolist(),
+            "min_contact_dist_m": float(sim.d.contact.dist.numpy()[:nc].min())}
+
+
+@parametrize_devices
+def test_feet_deep_in_far_from_the_centre_do_not_explode(device):
+    """Unfixed: 27-150 m/s after one step (contacts of -10 to -14 m)."""
+    out = feet_deep_in_far_from_the_centre(device)
+    assert max(out["speed_after_one_step_mps"]) < MAX_SPEED_MPS, out
     # the feet: 3 cm + the 1 mm margin; the calves: up to ~4.5 cm, measured from their upper end
     # (the capsule fault not fixed here, dhim/sim/mjw_fixes.py); unfixed: -10 to -14 m
-    assert dist.min() > -0.06, dist.min()
+    assert out["min_contact_dist_m"] > MIN_DIST_M, out
+
+
+def main() -> int:  # pragma: no cover  (the script form: python tests/test_hfield_witness.py)
+    import argparse
+    import json
+
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--device", nargs="+", default=["cuda:0" if _cuda_usable() else "cpu"])
+    args = p.parse_args()
+    ok_all = True
+    for device in args.device:
+        device = "cuda:0" if device == "cuda" else device
+        out = {"device": device, "card": torch.cuda.get_device_name(0) if device.startswith("cuda") else "cpu",
+               "mujoco_warp": mjw_fixes.mujoco_warp_version(), "fix": simulator_module.MJW_HFIELD_FIX_STATUS.as_dict(),
+               "rebound": collision_gjk._tri_affine_coord is mjw_fixes.tri_affine_coord_local,
+               "affine_max_err": float(affine_coordinate_errors(device).max()),
+               **feet_deep_in_far_from_the_centre(device)}
+        out["ok"] = bool(out["fix"]["applied"] and out["affine_max_err"] < 2e-3
+                         and max(out["speed_after_one_step_mps"]) < MAX_SPEED_MPS
+                         and out["min_contact_dist_m"] > MIN_DIST_M)
+        ok_all &= out["ok"]
+        print(json.dumps(out), flush=True)
+    return 0 if ok_all else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
