@@ -18,10 +18,17 @@ from omegaconf import DictConfig, OmegaConf
 from dhim.utils.config import ConfigError
 
 CHECKPOINT_VERSION = 1
+#: safety limits and this machine's opt-outs, not the task: where a world counts as blown up, the
+#: contact buffers, training without mujoco-warp's heightfield fix. A resumed run takes today's
+#: values of these (the composed config: today's defaults and the command line), not the
+#: checkpoint's, and prints those that differ; pass the checkpoint's value to keep it.
+RESUME_TODAY = ("task.termination.max_speed_mps", "task.sim.njmax", "task.sim.nconmax", "allow_unfixed_hfield")
 #: config keys a resumed run may change (everything else must match the checkpoint)
 RESUME_MUTABLE = ("max_iterations", "device", "num_envs", "resume", "log_dir", "save_interval", "time_limit_min",
-                  # safety limits, not the task: where a world counts as blown up, contact buffers
-                  "task.termination.max_speed_mps", "task.sim.njmax", "task.sim.nconmax")
+                  *RESUME_TODAY)
+
+
+_ABSENT = object()
 
 
 def _resume_mutable(key: str) -> bool:
@@ -76,9 +83,12 @@ def find_checkpoint(path: str) -> str:
     return str(p)
 
 
-def config_for_resume(cfg: DictConfig, ckpt_path: str, overrides: list[str] | None = None) -> DictConfig:
+def config_for_resume(cfg: DictConfig, ckpt_path: str, overrides: list[str] | None = None,
+                      verbose: bool = True) -> DictConfig:
     """The checkpoint's config. Of the command-line ``overrides``, keys in RESUME_MUTABLE are
-    applied; any other override must agree with the checkpoint, else an error names it."""
+    applied; any other override must agree with the checkpoint, else an error names it. The
+    safety limits (RESUME_TODAY) are today's (``cfg``'s) whether overridden or not; those that
+    differ from the checkpoint's are printed."""
     ck = load_checkpoint(ckpt_path)
     saved = OmegaConf.create(ck["config"])
     conflicts = []
@@ -101,6 +111,13 @@ def config_for_resume(cfg: DictConfig, ckpt_path: str, overrides: list[str] | No
         key = ov.lstrip("+~").split("=", 1)[0]
         if _resume_mutable(key):
             OmegaConf.update(saved, key, OmegaConf.select(cfg, key), merge=False)
+    for key in RESUME_TODAY:
+        now, then = OmegaConf.select(cfg, key, default=_ABSENT), OmegaConf.select(saved, key, default=None)
+        if now is not _ABSENT and now != then:
+            if verbose:
+                print(f"[dhim] resume: {key}={now} (today's; the checkpoint had {then}; pass {key}={then} to keep it)",
+                      flush=True)
+            OmegaConf.update(saved, key, now, merge=False, force_add=True)
     saved.resume = cfg.resume
     return saved
 

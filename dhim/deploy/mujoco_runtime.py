@@ -203,6 +203,7 @@ class MujocoRuntime:
         scratch.qpos[0:2] = 0.0
         mujoco.mj_kinematics(mjm, scratch)
         self._stance_feet_xy = scratch.geom_xpos[self.feet, :2].copy()  # offsets from the base, yaw 0
+        self.spawn_clearance_m = self._spawn_clearance()
         self._ray_data = scratch  # the terrain is static: its pose in here stays valid for every ray
 
         self.session = None
@@ -248,11 +249,25 @@ class MujocoRuntime:
         mujoco.mj_kinematics(self.m, self.d)
         mujoco.mj_comPos(self.m, self.d)
 
+    def _spawn_clearance(self) -> float:
+        """The env's joint-noise foot clearance (policy.json's episode.spawn_joint_noise_clearance_m;
+        a policy.json written before it had the key: computed as the export computes it)."""
+        ep = self.spec["episode"]
+        if "spawn_joint_noise_clearance_m" in ep:
+            return float(ep["spawn_joint_noise_clearance_m"])
+        from dhim.sim.model import joint_noise_foot_drop
+
+        q = self.key_qpos.copy()
+        q[self.jq] = self.q_bar
+        return joint_noise_foot_drop(self.m, q, self.feet, float(ep["spawn"]["joint_noise_rad"]),
+                                     joint_qpos=slice(int(self.jq.min()), int(self.jq.max()) + 1))
+
     def spawn(self, rng: np.random.Generator | None = None, patch: tuple[int, int] | None = None) -> None:
         """The env's spawn rule: the stance pose at a patch centre +- xy noise, random yaw,
         joint noise, dropped from height_offset_m above the highest ground under the CoM and
-        the feet; at rest. ``patch`` (row, col) of the terrain grid, default a random one;
-        ``rng`` None: exactly at the patch centre, yaw 0, no joint noise."""
+        the feet, plus the clearance the joint noise needs (``spawn_clearance_m``: no foot starts
+        inside the ground); at rest. ``patch`` (row, col) of the terrain grid, default a random
+        one; ``rng`` None: exactly at the patch centre, yaw 0, no joint noise."""
         sp = self.spec["episode"]["spawn"]
         origin = np.zeros(2)
         if self.terrain_map is not None:
@@ -270,7 +285,7 @@ class MujocoRuntime:
         ground = max(self.ground_height(*xy), *(self.ground_height(*f) for f in feet))
         qpos = self.key_qpos.copy()
         qpos[self.base_q:self.base_q + 2] = xy
-        qpos[self.base_q + 2] = ground + self.key_qpos[self.base_q + 2] + sp["height_offset_m"]
+        qpos[self.base_q + 2] = ground + self.key_qpos[self.base_q + 2] + sp["height_offset_m"] + self.spawn_clearance_m
         qpos[self.base_q + 3:self.base_q + 7] = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
         qpos[self.jq] = self.q_bar + dq
         mujoco.mj_resetData(self.m, self.d)  # zero velocities, warm start, applied forces

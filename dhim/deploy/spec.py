@@ -46,7 +46,7 @@ def build_spec(env_cfg, onnx_file: str, input_names: list[str], output_names: li
     import mujoco
 
     from dhim.envs.obs_layout import OBS_DIM, OBS_SLICES, obs_scale
-    from dhim.sim.model import FOOT_GEOMS, JOINT_NAMES, build_model
+    from dhim.sim.model import FOOT_GEOMS, JOINT_NAMES, build_model, joint_noise_foot_drop
     from dhim.utils.config import to_dict
 
     oc, sc = env_cfg.obs, env_cfg.sim
@@ -65,6 +65,11 @@ def build_spec(env_cfg, onnx_file: str, input_names: list[str], output_names: li
     colliding = {mujoco.mj_id2name(mjm, mujoco.mjtObj.mjOBJ_GEOM, i) for i in range(mjm.ngeom)
                  if mjm.geom_contype[i] or mjm.geom_conaffinity[i]}
     term_geoms = [n for c in env_cfg.termination.contact_classes for n in by_class.get(c, []) if n in colliding]
+    # the env's spawn clearance: how far the spawn's joint noise can lower a foot below the stance
+    stance = mjm.key_qpos[mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_KEY, "stance")].copy()
+    stance[7:19] = env_cfg.default_joint_pos
+    feet_ids = [mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_GEOM, n) for n in FOOT_GEOMS]
+    noise_drop_m = joint_noise_foot_drop(mjm, stance, feet_ids, env_cfg.spawn.joint_noise_rad)
 
     layout = []
     for name, (a, b) in OBS_SLICES.items():
@@ -135,6 +140,8 @@ def build_spec(env_cfg, onnx_file: str, input_names: list[str], output_names: li
             "landing": to_dict(env_cfg.landing),
             "h_thr_m": env_cfg.task_heights()[1],
             "spawn": to_dict(env_cfg.spawn),
+            # added to the spawn height (as the env does) so that no foot starts inside the ground
+            "spawn_joint_noise_clearance_m": noise_drop_m,
         },
         "terrain": to_dict(env_cfg.terrain),
     }

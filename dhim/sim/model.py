@@ -105,6 +105,36 @@ def robot_com_heights(robot_xml: str) -> tuple[float, float]:
     return stance, extended
 
 
+def joint_noise_foot_drop(mjm: mujoco.MjModel, qpos: np.ndarray, foot_geoms, noise_rad: float,
+                          joint_qpos: slice = slice(7, 19)) -> float:
+    """How far below the pose ``qpos`` (the nominal stance) a spawn's joint noise U(+-noise_rad)
+    per joint can put a foot [m]: the worst of the 27 corner/centre combinations of a leg's three
+    joints (the same signs on every leg), by the C engine's kinematics. The spawn clearance added
+    above the ground so that no foot starts inside it (13.6 mm for the A1 at 0.05 rad); the
+    C-MuJoCo runtime reads it from policy.json (dhim.deploy.spec)."""
+    import itertools
+
+    if noise_rad <= 0:
+        return 0.0
+    d = mujoco.MjData(mjm)
+    q0 = np.asarray(qpos, dtype=np.float64).copy()
+    feet = [int(g) for g in foot_geoms]
+    n = len(range(*joint_qpos.indices(len(q0))))
+
+    def feet_z(q):
+        d.qpos[:] = q
+        mujoco.mj_kinematics(mjm, d)
+        return d.geom_xpos[feet, 2].copy()
+
+    nominal = feet_z(q0)
+    drop = 0.0
+    for signs in itertools.product((-1.0, 0.0, 1.0), repeat=3):
+        q = q0.copy()
+        q[joint_qpos] += noise_rad * np.tile(signs, n // 3)
+        drop = max(drop, float((nominal - feet_z(q)).max()))
+    return drop
+
+
 def _geom_class(g: mujoco.MjsGeom) -> str:
     return g.classname.name if g.classname is not None else ""
 
