@@ -6,16 +6,15 @@ from __future__ import annotations
 
 import dataclasses
 import warnings
-from pathlib import Path
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
 from dhim.envs.config import EnvCfg, RewardCfg, Sim2RealCfg
+from dhim.paths import CONFIG_DIR  # noqa: F401  (re-exported: dhim.config.CONFIG_DIR)
 from dhim.terrain.config import TerrainCfg
 from dhim.utils.config import ConfigError, from_dict
 
-CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs"
 CPU_DEFAULT_NUM_ENVS = 16
 GPU_DEFAULT_NUM_ENVS = 4096
 TOP_LEVEL_KEYS = {"task", "terrain", "reward", "sim2real", "estimator", "algo", "num_envs", "max_iterations",

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from dhim.paths import CONFIG_DIR
 from dhim.utils.config import ConfigError
 
 
@@ -213,7 +214,7 @@ def load_matrix_cfg(path: str | None = None, overrides: dict | None = None) -> M
 
     from dhim.utils.config import from_dict
 
-    p = Path(path) if path else Path(__file__).resolve().parents[2] / "configs" / "matrix" / "default.yaml"
+    p = Path(path) if path else CONFIG_DIR / "matrix" / "default.yaml"
     data = yaml.safe_load(p.read_text()) or {}
     if overrides:
         data = _merge(data, overrides)

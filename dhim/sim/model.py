@@ -9,9 +9,11 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from dhim.paths import DATA_ROOT
 from dhim.sim.config import ROBOT_COLLISION_CLASSES, SimCfg
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
+#: relative asset paths resolve against the checkout's root (or, from a wheel, the package's dir)
+REPO_ROOT = DATA_ROOT
 
 #: joint/actuator order used everywhere in dhim
 LEG_NAMES = ("FR", "FL", "RR", "RL")
