@@ -165,3 +165,22 @@ def test_whether_the_fix_was_on_is_in_the_checkpoint_config_yaml_and_tensorboard
     train(compose([*TINY, f"log_dir={run2}"]), str(tmp_path / "hydra2"))
     ck2 = torch.load(run2 / "model_1.pt", weights_only=False)
     assert ck2["mjw_hfield_fix"]["applied"] is True and fix_from_config_yaml((run2 / "config.yaml").read_text())["applied"]
+
+
+def test_the_upstream_report_carries_its_standalone_repro():
+    """docs/upstream: the repro imports no dhim (mujoco + mujoco_warp only), and the report pastes
+    it verbatim (a maintainer reads one page)."""
+    import ast
+
+    script = (ROOT / "docs" / "upstream" / "hfield_witness_repro.py").read_text()
+    report = (ROOT / "docs" / "upstream" / "mujoco_warp_hfield_witness.md").read_text()
+    imported = set()
+    for node in ast.walk(ast.parse(script)):
+        if isinstance(node, ast.Import):
+            imported |= {a.name.split(".")[0] for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            imported.add(node.module.split(".")[0])
+    assert imported <= {"__future__", "argparse", "importlib", "mujoco", "mujoco_warp", "numpy", "warp"}, imported
+    assert f"```python\n{script}```" in report
+    for cited in ("#1546", "#1613", "_tri_affine_coord", "_epa_witness", "_inflate", "4.0.0", "4.1.0"):
+        assert cited in report, cited
