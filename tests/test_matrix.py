@@ -367,7 +367,8 @@ def test_matrix_env_runs_the_policy_observations_and_the_twin_law(menv):
     assert env.rig.tilt[0, 1].item() == pytest.approx(theta_exp, abs=1e-5)
     n_sim = env.rig.platform_normal()[0]
     torch.testing.assert_close(n_sim, T.plane_normal(torch.tensor([[0.0, SLOPE_B, SLOPE_C]]))[0], atol=1e-5, rtol=0)
-    assert torch.all(env.rig.tilt[1:] == 0)  # flat scene: level
+    # flat scene: level (the twin's least-squares fit: zero to rounding, not bitwise on every CPU)
+    torch.testing.assert_close(env.rig.tilt[1:], torch.zeros_like(env.rig.tilt[1:]), atol=1e-6, rtol=0)
     # fixed treadmill mode: the belt runs at the trial speed
     torch.testing.assert_close(-env.sim.qvel[:, env.rig.belt_v], env.trials.speed, atol=1e-3, rtol=0)
     # the cable holds the standing robot at ~lunar weight
