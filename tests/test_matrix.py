@@ -68,8 +68,11 @@ def test_flat_patch_gives_zero_tilt():
     h = torch.full((3, 4), 0.37)
     n = T.fit_normal(T.ray_offsets(DX, DY), h)
     phi, theta = T.tilt_from_normal(n)
-    assert torch.equal(n, torch.tensor([[0.0, 0.0, 1.0]] * 3))
-    assert torch.all(phi == 0) and torch.all(theta == 0)
+    # a least-squares fit: exact in exact arithmetic, ~1e-17 off in floats (its rounding depends on
+    # the CPU's BLAS kernels, so no bit pattern is asserted)
+    torch.testing.assert_close(n, torch.tensor([[0.0, 0.0, 1.0]] * 3), rtol=0.0, atol=1e-6)
+    torch.testing.assert_close(phi, torch.zeros_like(phi), rtol=0.0, atol=1e-6)
+    torch.testing.assert_close(theta, torch.zeros_like(theta), rtol=0.0, atol=1e-6)
 
 
 def test_heights_off_a_plane_give_the_least_squares_plane():
@@ -364,7 +367,8 @@ def test_matrix_env_runs_the_policy_observations_and_the_twin_law(menv):
     assert env.rig.tilt[0, 1].item() == pytest.approx(theta_exp, abs=1e-5)
     n_sim = env.rig.platform_normal()[0]
     torch.testing.assert_close(n_sim, T.plane_normal(torch.tensor([[0.0, SLOPE_B, SLOPE_C]]))[0], atol=1e-5, rtol=0)
-    assert torch.all(env.rig.tilt[1:] == 0)  # flat scene: level
+    # flat scene: level (the twin's least-squares fit: zero to rounding, not bitwise on every CPU)
+    torch.testing.assert_close(env.rig.tilt[1:], torch.zeros_like(env.rig.tilt[1:]), atol=1e-6, rtol=0)
     # fixed treadmill mode: the belt runs at the trial speed
     torch.testing.assert_close(-env.sim.qvel[:, env.rig.belt_v], env.trials.speed, atol=1e-3, rtol=0)
     # the cable holds the standing robot at ~lunar weight
