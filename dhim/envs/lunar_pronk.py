@@ -157,34 +157,14 @@ class LunarPronkEnv(VecEnv):
         return lo + (hi - lo) * torch.rand(*shape, device=self.device, generator=self.gen)
 
     def _joint_noise_foot_drop(self) -> float:
-        """How far below the nominal stance the spawn's joint noise (U(±spawn.joint_noise_rad)
-        per joint) can put a foot [m]: the worst of the 27 corner/centre combinations of a leg's
-        three joints, by the C engine's kinematics on the MJCF (once, at construction)."""
-        import itertools
+        """How far below the nominal stance the spawn's joint noise can put a foot [m]
+        (dhim.sim.model.joint_noise_foot_drop, the rule the C-MuJoCo runtime uses too)."""
+        from dhim.sim.model import joint_noise_foot_drop
 
-        import mujoco
-
-        noise = self.cfg.spawn.joint_noise_rad
-        if noise <= 0:
-            return 0.0
-        m = self.sim.mjm
-        d = mujoco.MjData(m)
         q0 = self.sim.stance_qpos.astype("float64").copy()
         q0[7:19] = self.cfg.default_joint_pos
-        feet = [int(g) for g in self.sim.foot_geoms]
-
-        def feet_z(q):
-            d.qpos[:] = q
-            mujoco.mj_kinematics(m, d)
-            return d.geom_xpos[feet, 2].copy()
-
-        nominal = feet_z(q0)
-        drop = 0.0
-        for signs in itertools.product((-1.0, 0.0, 1.0), repeat=3):  # the same signs on every leg
-            q = q0.copy()
-            q[7:19] += noise * np.tile(signs, 4)
-            drop = max(drop, float((nominal - feet_z(q)).max()))
-        return drop
+        return joint_noise_foot_drop(self.sim.mjm, q0, [int(g) for g in self.sim.foot_geoms],
+                                     self.cfg.spawn.joint_noise_rad)
 
     def _make_obs_scale(self) -> torch.Tensor:
         """Per-element scale of o_t (dhim.envs.obs_layout)."""
