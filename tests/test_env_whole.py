@@ -110,7 +110,7 @@ def hand_flight(contact: torch.Tensor, h: torch.Tensor, before: tuple) -> tuple[
 
 
 def hand_reward(x: dict, a, a_prev, contact, before: tuple, gated: bool):
-    """R_t of SPEC §4 (+ the README's dense apex term, paid only airborne) for the post-step
+    """R_t of SPEC §4 (+ our dense apex term, paid only airborne: docs/task.md) for the post-step
     state ``x`` and foot contact ``contact``; returns (terms, flight state, gates)."""
     h, vz = x["h"], x["v_z"]
     v_thr = ALPHA * math.sqrt(2 * G_MOON * (H_CMD - H_STANCE))

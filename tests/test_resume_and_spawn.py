@@ -47,8 +47,8 @@ def test_resume_takes_todays_safety_limits_and_says_which_differ(old_limits_ckpt
     assert C.config_for_resume(compose(["device=cpu", *keep]), p, keep).task.termination.max_speed_mps == 50.0
 
 
-def test_the_readme_key_table_lists_what_a_resume_may_change():
-    text = (ROOT / "README.md").read_text()
+def test_the_key_table_lists_what_a_resume_may_change():
+    text = (ROOT / "docs" / "configuration.md").read_text()  # the top-level keys' table
     row = next(ln for ln in text.splitlines() if ln.startswith("| `resume` |"))
     for key in C.RESUME_MUTABLE:
         assert f"`{key}`" in row, key

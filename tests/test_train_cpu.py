@@ -32,7 +32,7 @@ def test_readme_main_command_trains_30_iterations_on_the_cpu(tmp_path):
     # the lr is logged every iteration and stays within rsl-rl's bounds. (Its level on the CPU
     # says little: with 16 envs one Adam step at lr 1e-3 already moves the policy by KL ~0.035,
     # so the schedule ends each iteration near its floor; see tests/test_algo.py for the
-    # mechanism and the README for the GPU run's learning-rate curve.)
+    # mechanism and docs/results/ for the GPU runs' learning-rate curves.)
     assert all(1e-5 * 0.999 <= v <= 1e-2 * 1.001 for v in lr)
     assert {e.step for e in ea.Scalars("Loss/kl_estimator")} == set(range(30))
     assert glob.glob(str(d / "model_30.pt"))
