@@ -184,3 +184,21 @@ def test_matrix_flag_reaches_the_matrix_config():
 
     with pytest.raises(ConfigError, match="trials must be >= 1"):
         main(["--matrix", "--scripted", "zero", "--episodes", "0"])
+
+
+def test_table_one_counts_jumps_so_that_standing_cannot_pass_for_pronking():
+    """Three episodes: one stands the whole 20 s (no jump), two pronk; Table I's survival and
+    landing columns alone would not tell them apart, its jump columns do."""
+    from dhim.eval.metrics import TABLE_COLUMNS, EpisodeMetrics
+
+    assert "Jumps/ep." in TABLE_COLUMNS and "Jumped (%)" in TABLE_COLUMNS
+    m = EpisodeMetrics(3)
+    t = torch.tensor
+    m.add_episode_ends(t([True, True, True]), {
+        "survival_s": t([20.0, 20.0, 12.0]), "time_out": t([1.0, 1.0, 0.0]), "jumps": t([0.0, 12.0, 6.0]),
+        "landings": t([0.0, 12.0, 6.0]), "landing_successes": t([0.0, 11.0, 4.0]), "apex_err_sum": t([0.0, 0.36, 0.3])})
+    s = m.summary()
+    assert s["Jumps/ep."] == pytest.approx(6.0) and s["Jumped (%)"] == pytest.approx(200.0 / 3)
+    assert s["Landing SR (%)"] == pytest.approx(100.0 * 15 / 18) and s["Height Err. (m)"] == pytest.approx(0.66 / 18)
+    stand = m.summary(t([True, False, False]))
+    assert stand["Survival (s)"] == 20.0 and stand["Jumps/ep."] == 0.0 and stand["Jumped (%)"] == 0.0

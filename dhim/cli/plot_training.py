@@ -4,7 +4,7 @@
 
 Plots, per iteration: mean return, jumps per episode, peak-height error, landing success,
 survival, terrain level, and PPO's learning rate with the KLs it follows. ``--csv`` also
-writes every scalar of the run, one row per iteration (what ../shared/measurements holds).
+writes every scalar of the run, one row per iteration.
 """
 
 from __future__ import annotations
