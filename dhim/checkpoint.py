@@ -15,6 +15,7 @@ from pathlib import Path
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from dhim.sim.config import G_MOON_MPS2
 from dhim.utils.config import ConfigError
 
 CHECKPOINT_VERSION = 1
@@ -147,7 +148,7 @@ def migrate_reward_scales(cfg: dict) -> dict:
         return cfg
     reward = dict(reward)
     g_moon = reward.pop("g_moon_mps2", None)
-    g_task = ((cfg.get("task") or {}).get("sim") or {}).get("gravity_mps2", 1.62)
+    g_task = ((cfg.get("task") or {}).get("sim") or {}).get("gravity_mps2", G_MOON_MPS2)
     if g_moon is not None and float(g_moon) != float(g_task):
         raise ConfigError(f"this checkpoint's reward.g_moon_mps2 ({g_moon}) differs from its task.sim.gravity_mps2 "
                           f"({g_task}); today v_thr uses the task's gravity, so it cannot be loaded as it was trained")

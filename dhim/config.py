@@ -1,6 +1,15 @@
 """From the Hydra config tree (configs/) to typed objects: EnvCfg, EstimatorCfg, the rsl-rl
 runner dict. Every script goes through here, so a wrong key fails the same way everywhere:
-at once, with the key's full name."""
+at once, with the key's full name.
+
+One source for each default: the dataclasses (EnvCfg, TerrainCfg, RewardCfg, Sim2RealCfg,
+EstimatorCfg) are the defaults and the schema. ``register_schemas`` stores each one's defaults as
+a Hydra config ``schema/<group>`` (ConfigStore), and each group's base option puts it first in its
+defaults list (``- /schema/task@_here_``), so the YAML holds only what differs and every key is
+in the composed tree (a plain ``key=value`` override of any key works, a misspelled one fails in
+Hydra with its name; ``+key=value`` reaches ``from_dict``, which names it). The nodes are plain
+dicts, not OmegaConf structured configs: ``from_dict`` stays the one validator (it knows Literal,
+tuple and union fields, and our range checks), with the same error messages as before."""
 
 from __future__ import annotations
 
@@ -13,12 +22,56 @@ from omegaconf import DictConfig, OmegaConf
 from dhim.envs.config import EnvCfg, RewardCfg, Sim2RealCfg
 from dhim.paths import CONFIG_DIR  # noqa: F401  (re-exported: dhim.config.CONFIG_DIR)
 from dhim.terrain.config import TerrainCfg
-from dhim.utils.config import ConfigError, from_dict
+from dhim.utils.config import ConfigError, from_dict, to_dict
 
 CPU_DEFAULT_NUM_ENVS = 16
 GPU_DEFAULT_NUM_ENVS = 4096
 TOP_LEVEL_KEYS = {"task", "terrain", "reward", "sim2real", "estimator", "algo", "num_envs", "max_iterations",
                   "seed", "device", "resume", "save_interval", "log_dir", "time_limit_min", "allow_unfixed_hfield"}
+
+
+#: fields of EnvCfg that are not keys of the task group: the top level and the other groups set them
+NOT_IN_TASK = ("num_envs", "seed", "terrain", "reward", "sim2real")
+#: fields that are not config keys: derived where they are used (the env allocates per-world
+#: friction when task.domain_rand.friction_enabled)
+NOT_CONFIG = {"task": ("sim.randomize_friction",)}
+
+
+def _drop(node: dict, dotted: str) -> None:
+    *parents, leaf = dotted.split(".")
+    for k in parents:
+        node = node[k]
+    del node[leaf]
+
+
+def schema_nodes() -> dict[str, dict]:
+    """name -> the defaults of a config group, from its dataclass (a plain nested dict):
+    ``task`` (EnvCfg less NOT_IN_TASK), ``terrain``, ``reward``, ``reward_coefficients`` (RewardCfg
+    less ``scales``: for a variant that names its own terms, since Hydra merges dicts and could
+    not take a default term out), ``sim2real``, ``estimator``."""
+    from dhim.estimator.config import EstimatorCfg
+
+    task = {k: v for k, v in to_dict(EnvCfg()).items() if k not in NOT_IN_TASK}
+    nodes = {"task": task, "terrain": to_dict(TerrainCfg()), "reward": to_dict(RewardCfg()),
+             "sim2real": to_dict(Sim2RealCfg()), "estimator": to_dict(EstimatorCfg())}
+    nodes["reward_coefficients"] = {k: v for k, v in nodes["reward"].items() if k != "scales"}
+    for group, paths in NOT_CONFIG.items():
+        for dotted in paths:
+            _drop(nodes[group], dotted)
+    return nodes
+
+
+def register_schemas() -> None:
+    """Store ``schema_nodes`` in Hydra's ConfigStore as ``schema/<name>`` (done at import: every
+    compose, and the Hydra app of dhim-train, import this module first)."""
+    from hydra.core.config_store import ConfigStore
+
+    cs = ConfigStore.instance()
+    for name, node in schema_nodes().items():
+        cs.store(group="schema", name=name, node=node, provider="dhim")
+
+
+register_schemas()
 
 
 def compose(overrides: list[str] | None = None) -> DictConfig:

@@ -317,7 +317,6 @@ def test_estimator_yaml_configs_build_strictly():
         assert cfg.variant == name
         variants[name] = cfg
     assert set(variants) == {"dual", "short_only", "long_only", "none"}
-    assert variants["dual"] == EstimatorCfg()  # the yaml spells out the dataclass defaults
     # the ablations are dual.yaml with another variant, nothing else
     for name in ("short_only", "long_only"):
         assert dataclasses.replace(variants[name], variant="dual") == variants["dual"]

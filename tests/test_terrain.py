@@ -520,10 +520,6 @@ def _load_yaml(name: str) -> dict:
     return load_preset("terrain", name)
 
 
-def test_curriculum_yaml_is_the_default():
-    assert from_dict(TerrainCfg, _load_yaml("curriculum"), "terrain") == TerrainCfg()
-
-
 @pytest.mark.parametrize("name", PRESETS[1:])
 def test_presets_load_and_generate(name):
     cfg = from_dict(TerrainCfg, _load_yaml(name), "terrain")

@@ -4,9 +4,12 @@
 # w_f = 1 (the paper gives no value), no R_apex, and every episode starting on the ground (no
 # air spawns). The paper states no weights; with unit weights shuffling at the commanded speed
 # out-earns jumping (README, "Deviations from the paper"). This file sets a task key too
-# (task.spawn.air_fraction), hence the global package.
+# (task.spawn.air_fraction), hence the global package. The coefficients are RewardCfg's defaults
+# (schema/reward_coefficients: RewardCfg without its scales, which this file names in full).
+defaults:
+  - /schema/reward_coefficients@reward
+  - _self_
 reward:
-  gated: true
   w_f: 1.0
   scales:
     velocity: 1.0

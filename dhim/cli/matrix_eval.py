@@ -46,7 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, help="trial length [s] (default 20)")
     p.add_argument("--h-cmd", type=float, help="commanded apex height [m] (default: middle of the training range)")
     p.add_argument("--seed", type=int, help="trial start seed")
-    p.add_argument("--config", help="a MATRIX config YAML (default configs/matrix/default.yaml)")
+    p.add_argument("--config", help="a MATRIX config YAML holding what differs from dhim.matrix.config.MatrixCfg (default: none)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a MATRIX config key")
     p.add_argument("--device", default="auto")
     p.add_argument("--out", help="directory for table2/table3 .md/.csv, matrix_trials.csv, matrix_tables.md")

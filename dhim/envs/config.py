@@ -1,13 +1,14 @@
-"""Configuration of the lunar_pronk task (SPEC §4). Every number of the task is here, but for
-the reward's outer weights (``RewardCfg.scales``: configs/reward/phase.yaml) and what the robot's
-MJCF defines (the stance and threshold heights: ``derived_heights``)."""
+"""Configuration of the lunar_pronk task (SPEC §4). Every number of the task is here, but for what
+the robot's MJCF defines (the stance and threshold heights: ``derived_heights``): these dataclasses
+are the defaults and the schema of the config groups task, reward and sim2real (dhim/config.py
+puts them under configs/'s options, which hold only what differs)."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
 
-from dhim.sim.config import SimCfg
+from dhim.sim.config import G_EARTH_MPS2, G_MOON_MPS2, SimCfg
 from dhim.terrain.config import TerrainCfg
 from dhim.utils.config import ConfigError
 
@@ -24,9 +25,10 @@ class CommandCfg:
     """Per-episode commands. v_x^cmd is drawn from ``vx_choices_mps`` when that list is not
     empty (e.g. the paper's treadmill speeds), else uniformly from ``vx_range_mps``."""
 
+    #: covers 0 and the paper's treadmill speeds 0.3 / 0.5 / 0.7
     vx_range_mps: list[float] = field(default_factory=lambda: [0.0, 0.7])
-    vx_choices_mps: list[float] = field(default_factory=list)
-    h_cmd_range_m: list[float] = field(default_factory=lambda: [0.5, 0.65])  #: commanded apex CoM height
+    vx_choices_mps: list[float] = field(default_factory=list)  #: e.g. [0.0, 0.3, 0.5, 0.7] to draw only those
+    h_cmd_range_m: list[float] = field(default_factory=lambda: [0.5, 0.65])  #: commanded apex CoM height (stance 0.28 m)
 
     def validate(self, path: str) -> None:
         _range(f"{path}.vx_range_mps", self.vx_range_mps)
@@ -92,7 +94,7 @@ def derived_heights(robot_xml: str) -> tuple[float, float]:
 
 @dataclass
 class RewardCfg:
-    """The Phase-Adaptive Gated Reward (paper Sec. II-C, SPEC §4; configs/reward/phase.yaml):
+    """The Phase-Adaptive Gated Reward (paper Sec. II-C, SPEC §4; reward=phase is these defaults):
 
         R = sum over the names in ``scales`` of  scales[name] * term_name,
 
@@ -119,22 +121,40 @@ class RewardCfg:
     h_thr_m are derived from the MJCF (``derived_heights``) unless set here (an override)."""
 
     gated: bool = True
-    #: CoM height standing at the nominal pose; null = derived from the MJCF (derived_heights)
+    #: CoM height standing at the nominal pose; null = derived from the MJCF (derived_heights: 0.28 m)
     h_stance_m: float | None = None
     #: near-ground flag G = 1[h <= h_thr], and what counts as a jump; null = derived from the MJCF
+    #: (the CoM height with the legs fully extended, 0.342, + 1 cm, rounded up to the cm: 0.36 m)
     h_thr_m: float | None = None
     alpha: float = 0.5
-    k_v: float = 4.0
+    k_v: float = 4.0  #: velocity: exp(-k_v (v_x - v_x_cmd)^2)
+    #: regularization: -R_reg, R_reg = c_torque |tau|^2 + c_action_rate |a_t - a_t-1|^2 + c_joint_vel |qdot|^2
     c_torque: float = 1.0e-4
     c_action_rate: float = 0.01
     c_joint_vel: float = 0.0
-    delta_h_m: float = 0.04
-    apex_sigma_m: float = 0.1  #: ours: the apex term exp(-((apex - h_cmd) / sigma)^2)
-    k_z: float = 4.0
+    delta_h_m: float = 0.04  #: peak: R_peak = 1[|max h - h_cmd| <= delta_h], once per jump (paid near the ground)
+    #: ours: the apex term w_flight exp(-((apex - h_cmd) / sigma)^2), apex = the flight's predicted apex
+    apex_sigma_m: float = 0.1
+    k_z: float = 4.0  #: takeoff: R_takeoff = exp(-k_z (v_z - v_thr)^2)
+    #: flight: R_flight = -w_f (roll^2 + pitch^2). 4, so that rearing up (CoM above h_thr at pitch
+    #: ~1 rad) costs more than the apex term pays, and a landing inside the 0.25 rad tolerance is worth it
     w_f: float = 4.0
-    w_h: float = 1.0
-    #: outer weight per term name (dhim.envs.rewards.TERMS); the weights live in configs/reward/phase.yaml
-    scales: dict[str, float] = field(default_factory=dict)
+    w_h: float = 1.0  #: land: R_land = -v_z^2 - w_h max_i h_foot,i
+    #: outer weight per term name (dhim.envs.rewards.TERMS; override: reward.scales.peak=20). Chosen so
+    #: that pronking at h_cmd is the best-paid behaviour, shown on scripted behaviours through the real
+    #: env (scripts/reward_check.py; tests/test_reward_behaviours.py): stand ~50/s, pronk ~96/s.
+    scales: dict[str, float] = field(
+        default_factory=lambda: {
+            "velocity": 1.0,  # the paper's w_v: at most 50 per second, the ceiling of any ground-bound behaviour
+            "regularization": 1.0,  # the paper's w_r
+            "peak": 10.0,  # the one-time R_peak indicator
+            "apex": 2.0,  # ours, dense beside R_peak: a ~1 s flight at h_cmd earns ~100
+            "takeoff": 1.0,  # stage terms: 1 = the paper's R_t
+            "flight": 1.0,
+            "land": 1.0,
+            "termination": 0.0,  # paid on a failure (not on a time-out); the paper has none
+        }
+    )
 
     def term_names(self) -> tuple[str, ...]:
         """The terms R sums (those ``scales`` lists), in the registry's order."""
@@ -174,7 +194,7 @@ class TerminationCfg:
     #: -2500 per step and fed the estimator 20-50 m/s targets. Those were contact blow-ups
     #: (mujoco-warp's heightfield witness points, fixed in dhim/sim/mjw_fixes.py); this stays as the
     #: net for any other (README, "Non-finite worlds").
-    max_speed_mps: float = 10.0
+    max_speed_mps: float = 10.0  #: a safety limit, not the task: a resumed run takes today's (RESUME_TODAY)
 
     def validate(self, path: str) -> None:
         from dhim.sim.config import ROBOT_COLLISION_CLASSES
@@ -184,14 +204,38 @@ class TerminationCfg:
             raise ConfigError(f"{path}.contact_classes: unknown class {bad[0]!r}")
 
 
+#: The MATRIX cable tension fluctuates by 0 to this much, in kg-equivalent (paper Sec. IV-B) ...
+CABLE_FLUCTUATION_KG = 1.2
+#: ... on the robot of this mass (the paper's "12.5 kg"; our MJCF's is 12.45 kg)
+PAPER_ROBOT_MASS_KG = 12.5
+
+
+def cable_fluctuation_n() -> float:
+    """The cable's tension fluctuation as a force [N]: 1.2 kg-equivalent x g_earth = 11.77 N."""
+    return CABLE_FLUCTUATION_KG * G_EARTH_MPS2
+
+
+def cable_fluctuation_mps2() -> float:
+    """The same fluctuation as effective gravity on the robot [m/s^2]: 11.77 N / 12.5 kg = 0.94."""
+    return cable_fluctuation_n() / PAPER_ROBOT_MASS_KG
+
+
+def gravity_dr_range(g_mps2: float = G_MOON_MPS2) -> list[float]:
+    """The gravity-DR range [m/s^2]: g +- the cable fluctuation, to the cm/s^2 (1.62 +- 0.94 =
+    [0.68, 2.56]). The default of ``GravityDRCfg.range_mps2``: an override of the task's gravity
+    (task.sim.gravity_mps2) should set the range too (sim2real.gravity.range_mps2)."""
+    dg = cable_fluctuation_mps2()
+    return [round(g_mps2 - dg, 2), round(g_mps2 + dg, 2)]
+
+
 @dataclass
 class GravityDRCfg:
     """g ~ U(range) per world, redrawn at every reset. Default range: the MATRIX cable tension
     fluctuates by 0-1.2 kg-equivalent on the 12.5 kg robot (paper Sec. IV-B), i.e. up to
-    1.2 * 9.81 / 12.5 = 0.94 m/s^2 of effective gravity: 1.62 +- 0.94."""
+    1.2 g_earth / 12.5 = 0.94 m/s^2 of effective gravity around the task's: ``gravity_dr_range``."""
 
-    enabled: bool = False
-    range_mps2: list[float] = field(default_factory=lambda: [0.68, 2.56])
+    enabled: bool = True
+    range_mps2: list[float] = field(default_factory=gravity_dr_range)
 
     def validate(self, path: str) -> None:
         _range(f"{path}.range_mps2", self.range_mps2, 0.0)
@@ -201,11 +245,12 @@ class GravityDRCfg:
 class DisturbanceCfg:
     """Phase-triggered downward force on the trunk when a world enters the takeoff or the
     landing phase (paper Sec. IV-B: cable slack near those transitions). Magnitude default:
-    up to the measured 1.2 kg-equivalent tension fluctuation, 1.2 * 9.81 = 11.8 N."""
+    up to the measured 1.2 kg-equivalent tension fluctuation, 1.2 g_earth = 11.8 N
+    (``cable_fluctuation_n``, to 0.1 N)."""
 
-    enabled: bool = False
+    enabled: bool = True
     probability: float = 0.5
-    force_range_n: list[float] = field(default_factory=lambda: [3.0, 11.8])
+    force_range_n: list[float] = field(default_factory=lambda: [3.0, round(cable_fluctuation_n(), 1)])
     duration_range_s: list[float] = field(default_factory=lambda: [0.02, 0.1])
     on_takeoff: bool = True
     on_landing: bool = True
@@ -219,9 +264,10 @@ class DisturbanceCfg:
 
 @dataclass
 class Sim2RealCfg:
-    """The paper's real-world ablation: none / dr / pd / dr_pd (configs/sim2real/)."""
+    """The paper's real-world ablation: none / dr / pd / dr_pd (configs/sim2real/). The default
+    is dr_pd, the trained task: gravity DR and the phase-triggered disturbance both on."""
 
-    name: str = "none"
+    name: str = "dr_pd"
     gravity: GravityDRCfg = field(default_factory=GravityDRCfg)
     disturbance: DisturbanceCfg = field(default_factory=DisturbanceCfg)
 
@@ -242,13 +288,15 @@ class SpawnCfg:
     ``air_fraction`` of the episodes starts in the air instead, at the apex of a jump to h_cmd
     with the commanded forward speed (reference-state initialisation: from the first
     iteration on, the policy meets flights and landings, which it would otherwise have to
-    discover from standing). Evaluation always starts on the ground."""
+    discover from standing). 0.25 is the trained task's; evaluation, the scripted behaviours and
+    MATRIX set 0 (they always start on the ground: dhim/inference.py, dhim/eval/scripted.py,
+    dhim/matrix/env.py), ``reward=paper`` sets 0 too."""
 
     xy_noise_m: float = 0.5  #: uniform offset from the patch origin
     random_yaw: bool = True
     joint_noise_rad: float = 0.05
     height_offset_m: float = 0.01  #: dropped from this far above the highest ground under the footprint
-    air_fraction: float = 0.0
+    air_fraction: float = 0.25  #: episodes that start at the apex of a jump to h_cmd (training)
 
     def validate(self, path: str) -> None:
         if not 0.0 <= self.air_fraction <= 1.0:
@@ -272,7 +320,7 @@ class EnvCfg:
     num_envs: int = 4096
     seed: int = 1
     episode_length_s: float = 20.0
-    action_scale: float = 0.25
+    action_scale: float = 0.25  #: q* = q_bar + 0.25 a (HIMLoco A1)
     clip_actions: float = 100.0
     #: nominal pose q-bar (FR, FL, RR, RL x hip, thigh, calf) [rad]
     default_joint_pos: list[float] = field(

@@ -2,7 +2,7 @@
 
 One ``EstimatorCfg`` describes both the networks (read by the actor model that owns them) and
 their training (read by :class:`dhim.algo.ppo.DHPPO`, from the actor). The train script puts the
-chosen ``configs/estimator/<variant>.yaml`` into ``actor.estimator`` of the rsl-rl runner dict
+chosen estimator (these defaults, and ``configs/estimator/<variant>.yaml``'s differences) into ``actor.estimator`` of the rsl-rl runner dict
 (see :func:`dhim.algo.apply_estimator_cfg`), its one place. Its history lengths ``short_len`` /
 ``long_len`` are interpolated from the env's ``task.obs`` in the YAML, so they cannot disagree.
 
@@ -39,6 +39,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+from dhim.envs.config import ObsCfg
 from dhim.envs.obs_layout import OBS_DIM, obs_slice
 from dhim.utils.config import ConfigError
 
@@ -66,10 +67,11 @@ class EstimatorCfg:
     # --- inputs -----------------------------------------------------------------------------
     obs_dim: int = OBS_DIM
     """Size of one frame o_t."""
-    short_len: int = 6
-    """Frames in H_s = o_{t-5..t}."""
-    long_len: int = 15
-    """Frames in H_l = o_{t-42}, o_{t-39}, …, o_t."""
+    short_len: int = ObsCfg.short_len
+    """Frames in H_s = o_{t-5..t}: the env's (task.obs.short_len; configs/estimator/dual.yaml
+    interpolates it, so an override of the task's reaches the estimator)."""
+    long_len: int = ObsCfg.long_len
+    """Frames in H_l = o_{t-42}, o_{t-39}, …, o_t: the env's (task.obs.long_len)."""
     long_input: Literal["full", "reduced"] = "full"
     """``full``: f_l sees all 45 features of each frame (675 inputs). ``reduced``: 18 per frame
     (angular velocity, projected gravity, joint positions: o[3:21]), 270 inputs as the paper's

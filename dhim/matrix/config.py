@@ -1,4 +1,5 @@
-"""Configuration of the emulated MATRIX testbed (configs/matrix/default.yaml mirrors it).
+"""Configuration of the emulated MATRIX testbed: the defaults (no YAML repeats them; a file for
+``matrix_eval.py --config`` holds what differs, ``--set key=value`` overrides one).
 
 Numbers that describe hardware we do not have are engineering guesses, each justified where
 it is defined; the ones that the paper gives (2:1 pulley, m_cw sizing, 0.3/0.5/0.7 m/s, four
@@ -9,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from dhim.paths import CONFIG_DIR
+from dhim.sim.config import G_EARTH_MPS2
 from dhim.utils.config import ConfigError
 
 
@@ -42,7 +43,7 @@ class SuspensionCfg:
     """
 
     target_gravity_mps2: float | None = None
-    earth_gravity_mps2: float = 9.81
+    earth_gravity_mps2: float = G_EARTH_MPS2  #: the lab
     counterweight_kg: float | None = None
     pulley_height_m: float = 2.5
     counterweight_offset_y_m: float = 1.0  #: the counterweight hangs beside the platform (+y)
@@ -206,16 +207,16 @@ class MatrixCfg:
 
 
 def load_matrix_cfg(path: str | None = None, overrides: dict | None = None) -> MatrixCfg:
-    """MatrixCfg from a YAML file (default configs/matrix/default.yaml) and a nested dict of
-    overrides; unknown keys fail with their full name."""
+    """MatrixCfg: these dataclasses' defaults, the YAML file ``path`` if given (what differs from
+    them) on top, and a nested dict of overrides on top of that; unknown keys fail with their full
+    name. The defaults live here only (there is no default YAML to repeat them)."""
     from pathlib import Path
 
     import yaml
 
     from dhim.utils.config import from_dict
 
-    p = Path(path) if path else CONFIG_DIR / "matrix" / "default.yaml"
-    data = yaml.safe_load(p.read_text()) or {}
+    data = (yaml.safe_load(Path(path).read_text()) or {}) if path else {}
     if overrides:
         data = _merge(data, overrides)
     return from_dict(MatrixCfg, data, "matrix")

@@ -29,9 +29,8 @@ from __future__ import annotations
 
 import torch
 
+from dhim.sim.config import G_EARTH_MPS2 as G_EARTH  # the testbed's gravity (declared once, there)
 from dhim.sim.config import SimCfg
-
-G_EARTH = 9.81  #: m/s^2, the testbed's gravity
 
 
 # ------------------------------------------------------------------ counterweight sizing

@@ -6,6 +6,12 @@ from dataclasses import dataclass, field
 
 from dhim.utils.config import ConfigError
 
+#: the Moon's surface gravity [m/s^2]: the task's (SimCfg.gravity_mps2), the target the MATRIX
+#: suspension emulates, the centre of the gravity-DR range. Declared here only.
+G_MOON_MPS2 = 1.62
+#: the Earth's (the MATRIX lab's) gravity [m/s^2]. Declared here only.
+G_EARTH_MPS2 = 9.81
+
 #: collision classes of assets/a1/a1.xml (the geom default classes)
 ROBOT_COLLISION_CLASSES = ("trunk", "hipcol", "thigh", "calf", "foot")
 
@@ -21,7 +27,7 @@ class SimCfg:
     kp: float = 40.0  #: joint PD stiffness [N m / rad]
     kd: float = 1.0  #: joint PD damping [N m s / rad]
     torque_limit: float = 33.5  #: |tau| clip [N m] (A1 motor limit)
-    gravity_mps2: float = 1.62  #: default magnitude; per-world values are written by the env
+    gravity_mps2: float = G_MOON_MPS2  #: default magnitude; per-world values are written by the env
     cone: str = "elliptic"  #: "elliptic" | "pyramidal"
     impratio: float = 100.0
     solver: str = "newton"  #: "newton" | "cg"
