@@ -36,10 +36,6 @@ def test_reward_terms_match_hand_computed_values():
     assert rewards.flight_reward(t([0.1]), t([-0.2]), 3.0).item() == pytest.approx(-3 * (0.01 + 0.04))
     landing = rewards.landing_reward(t([-0.8]), t([[0.01, 0.05, 0.02, 0.0]]), 2.0)
     assert landing.item() == pytest.approx(-0.64 - 2 * 0.05)
-    roll, pitch = rewards.roll_pitch_from_quat(t([[math.cos(0.15), math.sin(0.15), 0.0, 0.0]]))
-    assert roll.item() == pytest.approx(0.3, abs=1e-6) and pitch.item() == pytest.approx(0.0, abs=1e-6)
-    roll, pitch = rewards.roll_pitch_from_quat(t([[math.cos(-0.1), 0.0, math.sin(-0.1), 0.0]]))
-    assert pitch.item() == pytest.approx(-0.2, abs=1e-6) and roll.item() == pytest.approx(0.0, abs=1e-6)
 
 
 def test_gates_partition_takeoff_flight_landing():
@@ -328,3 +324,14 @@ def test_spawn_puts_no_foot_inside_the_ground_on_the_hardest_patches():
     worst = torch.stack(worst).amax(0)
     assert torch.isfinite(worst).all()
     assert worst.max() < 0.002, worst.view(9, 4)
+
+
+def test_the_env_package_names_its_modules_plainly():
+    """No one-letter module aliases (``rewards as R``) in dhim/envs/: a reader greps for the name."""
+    import re
+    from pathlib import Path
+
+    import dhim.envs.lunar_pronk as env_module
+
+    for path in Path(env_module.__file__).parent.glob("*.py"):
+        assert not re.search(r"^\s*(from\s+\S+\s+)?import\s+\S+\s+as\s+[A-Z]\b", path.read_text(), re.M), path.name

@@ -10,7 +10,8 @@ landing success (|roll|, |pitch| within the tolerance at touchdown), termination
 time-out, and the estimator's error against the true base velocity and CoM height.
 
 No torch here: mujoco, onnxruntime and numpy (plus dhim's model and terrain builders, which
-build the same MjModel and heightfield as training, and the jump rule, which runs on numpy).
+build the same MjModel and heightfield as training, and the env's rules that run on numpy too:
+the history ring, the jump rule, roll/pitch and the spawn height, dhim/envs/{history,jumps,math_utils,spawn}.py).
 """
 
 from __future__ import annotations
@@ -26,7 +27,10 @@ import mujoco
 import numpy as np
 
 from dhim.deploy.spec import ESTIMATE_NAMES, load_spec
+from dhim.envs.history import HistoryRing, ring_size
 from dhim.envs.jumps import JumpState, jump_step
+from dhim.envs.math_utils import roll_pitch
+from dhim.envs.spawn import spawn_base_height, stance_feet_xy
 from dhim.inference import eval_h_cmd  # torch-free: the rule, not the loader
 from dhim.sim.model import TERRAIN_GEOM, TERRAIN_GROUP
 
@@ -86,35 +90,10 @@ def quat_to_mat(q: np.ndarray) -> np.ndarray:
     return r.reshape(3, 3)
 
 
-def roll_pitch(q: np.ndarray) -> tuple[float, float]:
-    """ZYX Euler roll and pitch [rad]."""
-    w, x, y, z = (float(v) for v in q)
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    return roll, pitch
-
-
-class History:
-    """The frame ring of H_s and H_l: ``window(len, stride)`` = [o_{t-(len-1)stride}, ..., o_t]."""
-
-    def __init__(self, dim: int, short: dict, long: dict):
-        self.short, self.long = (short["len"], short["stride"]), (long["len"], long["stride"])
-        self.size = max((n - 1) * s + 1 for n, s in (self.short, self.long))
-        self.buf = np.zeros((self.size, dim), dtype=np.float32)
-        self.ptr = 0
-
-    def reset(self, frame: np.ndarray) -> None:
-        """An episode's first step: every slot holds its first frame."""
-        self.buf[:] = frame
-        self.ptr = 0
-
-    def push(self, frame: np.ndarray) -> None:
-        self.ptr = (self.ptr + 1) % self.size
-        self.buf[self.ptr] = frame
-
-    def window(self, length: int, stride: int) -> np.ndarray:
-        idx = (self.ptr - stride * np.arange(length - 1, -1, -1)) % self.size
-        return self.buf[idx].reshape(-1)
+def history_ring(dim: int, history: dict) -> HistoryRing:
+    """The frame ring of policy.json's ``history`` windows (dhim/envs/history.py, the env's rule)."""
+    windows = {name: (int(history[name]["len"]), int(history[name]["stride"])) for name in ("short", "long")}
+    return HistoryRing(np.zeros((ring_size(windows), dim), dtype=np.float32), windows, np)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -176,7 +155,7 @@ class MujocoRuntime:
         self.obs_dim = int(ob["dim"])
         self.scale = np.array(ob["scale"], dtype=np.float64)
         self.obs_clip = float(ob["clip"])
-        self.history = History(self.obs_dim, spec["history"]["short"], spec["history"]["long"])
+        self.history = history_ring(self.obs_dim, spec["history"])
 
         self.terrain_geom = name2id(G, TERRAIN_GEOM)
         self.feet = np.array([name2id(G, n) for n in rob["foot_geoms"]])
@@ -265,7 +244,7 @@ class MujocoRuntime:
                                      joint_qpos=slice(int(self.jq.min()), int(self.jq.max()) + 1))
 
     def spawn(self, rng: np.random.Generator | None = None, patch: tuple[int, int] | None = None) -> None:
-        """The env's spawn rule: the stance pose at a patch centre +- xy noise, random yaw,
+        """The env's spawn rule (dhim/envs/spawn.py): the stance pose at a patch centre +- xy noise, random yaw,
         joint noise, dropped from height_offset_m above the highest ground under the CoM and
         the feet, plus the clearance the joint noise needs (``spawn_clearance_m``: no foot starts
         inside the ground); at rest. ``patch`` (row, col) of the terrain grid, default a random
@@ -282,12 +261,13 @@ class MujocoRuntime:
             xy = origin + rng.uniform(-sp["xy_noise_m"], sp["xy_noise_m"], 2)
             yaw = rng.uniform(-math.pi, math.pi) if sp["random_yaw"] else 0.0
             dq = rng.uniform(-sp["joint_noise_rad"], sp["joint_noise_rad"], len(self.jq))
-        c, s = math.cos(yaw), math.sin(yaw)
-        feet = xy + self._stance_feet_xy @ np.array([[c, s], [-s, c]])
-        ground = max(self.ground_height(*xy), *(self.ground_height(*f) for f in feet))
+        feet = stance_feet_xy(xy, np.asarray(yaw), self._stance_feet_xy, np)
         qpos = self.key_qpos.copy()
         qpos[self.base_q:self.base_q + 2] = xy
-        qpos[self.base_q + 2] = ground + self.key_qpos[self.base_q + 2] + sp["height_offset_m"] + self.spawn_clearance_m
+        qpos[self.base_q + 2] = spawn_base_height(np.asarray(self.ground_height(*xy)),
+                                                  np.array([self.ground_height(*f) for f in feet]),
+                                                  self.key_qpos[self.base_q + 2], sp["height_offset_m"],
+                                                  self.spawn_clearance_m, np)
         qpos[self.base_q + 3:self.base_q + 7] = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
         qpos[self.jq] = self.q_bar + dq
         mujoco.mj_resetData(self.m, self.d)  # zero velocities, warm start, applied forces
@@ -298,7 +278,7 @@ class MujocoRuntime:
         """Commands for the episode, previous action 0, histories = the first frame."""
         self.vx_cmd, self.h_cmd = float(vx_cmd), float(h_cmd)
         self.last_action = np.zeros(len(self.jq), dtype=np.float32)
-        self.history.reset(self.frame())
+        self.history.fill(self.frame())
         return self.inputs()
 
     # ------------------------------------------------------------------ observations
@@ -330,7 +310,7 @@ class MujocoRuntime:
 
     def inputs(self) -> dict[str, np.ndarray]:
         h = self.history
-        return {"obs": h.buf[h.ptr].copy(), "short_hist": h.window(*h.short), "long_hist": h.window(*h.long)}
+        return {"obs": h.newest.copy(), "short_hist": h.window("short"), "long_hist": h.window("long")}
 
     def truth(self) -> np.ndarray:
         """[v_x, v_y, v_z] (base frame) and h (CoM height above the terrain under it): the
@@ -467,7 +447,7 @@ def run_episodes(rt: MujocoRuntime, episodes: int = 1, seconds: float | None = N
             if finite:
                 quat = q[rt.base_q + 3:rt.base_q + 7]
                 h = float(rt.truth()[3])
-                book.step(h, h_cmd, bool(rt.terrain_contacts(rt.feet).any()), *roll_pitch(quat))
+                book.step(h, h_cmd, bool(rt.terrain_contacts(rt.feet).any()), *roll_pitch(quat, np))
                 tilt = (quat_to_mat(quat).T @ np.array([0.0, 0.0, -1.0]))[2] > -rt.tilt_cos
                 terminated = bool(rt.terrain_contacts(rt.bad_geoms).any()) or tilt or exploded
             else:

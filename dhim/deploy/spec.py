@@ -45,6 +45,7 @@ def build_spec(env_cfg, onnx_file: str, input_names: list[str], output_names: li
     (None: plain PPO); ``source`` (checkpoint, iteration, ...) is recorded as is."""
     import mujoco
 
+    from dhim.envs.history import history_windows
     from dhim.envs.obs_layout import OBS_DIM, OBS_SLICES, obs_scale
     from dhim.sim.model import FOOT_GEOMS, JOINT_NAMES, build_model, joint_noise_foot_drop
     from dhim.utils.config import to_dict
@@ -127,8 +128,7 @@ def build_spec(env_cfg, onnx_file: str, input_names: list[str], output_names: li
         },
         "history": {
             "frame": "o_t as fed to 'obs' (scaled and clipped)",
-            "short": {"len": oc.short_len, "stride": 1},
-            "long": {"len": oc.long_len, "stride": oc.long_stride},
+            **{name: {"len": n, "stride": s} for name, (n, s) in history_windows(oc).items()},
             "order": "oldest frame first, frames concatenated: [o_{t-(len-1)*stride}, ..., o_t]",
             "on_reset": "at an episode's first step every slot holds that step's o_t (no frame of the previous episode)",
         },

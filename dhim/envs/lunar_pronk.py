@@ -20,11 +20,12 @@ import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
-from dhim.envs import jumps as J
-from dhim.envs import rewards as R
+from dhim.envs import jumps, rewards
 from dhim.envs.config import EnvCfg, derived_heights
-from dhim.envs.math_utils import heading, quat_rotate, quat_rotate_inverse, yaw_quat
+from dhim.envs.history import HistoryRing, history_windows, ring_size
+from dhim.envs.math_utils import heading, quat_rotate, quat_rotate_inverse, roll_pitch, yaw_quat
 from dhim.envs.obs_layout import OBS_DIM, OBS_SLICES, obs_noise, obs_scale  # noqa: F401  (OBS_SLICES re-exported)
+from dhim.envs.spawn import spawn_base_height, stance_feet_xy
 from dhim.sim.model import HeightField
 from dhim.sim.simulator import POOL_OVERFLOWS, ROW_OVERFLOWS, Simulator
 from dhim.terrain import TerrainCurriculum, generate_terrain
@@ -76,7 +77,7 @@ class LunarPronkEnv(VecEnv):
         self.reward_names = cfg.reward.term_names()
         if not self.reward_names:
             raise ConfigError("reward.scales lists no reward term: the reward would be 0 (configs/reward/phase.yaml)")
-        self._weighted_terms = [(k, R.TERMS[k], float(cfg.reward.scales[k])) for k in self.reward_names]
+        self._weighted_terms = [(k, rewards.TERMS[k], float(cfg.reward.scales[k])) for k in self.reward_names]
         s = self.sim
         self.foot_geoms = torch.tensor(s.foot_geoms, device=dev)
         bad_geoms = [g for c in cfg.termination.contact_classes for g in s.geoms_by_class[c] if g in s.colliding_geoms]
@@ -115,7 +116,7 @@ class LunarPronkEnv(VecEnv):
         # jump bookkeeping (dhim/envs/jumps.py: a jump is a real flight of the policy's)
         #: the flight state: airborne steps, apex, whether it rose above h_thr, whether it is the
         #: drop after an air spawn (spawn.air_fraction: not the policy's, neither counted nor paid)
-        self.jump_state = J.JumpState(z(n, dtype=torch.long), z(n), z(n, dtype=torch.bool), z(n, dtype=torch.bool))
+        self.jump_state = jumps.JumpState(z(n, dtype=torch.long), z(n), z(n, dtype=torch.bool), z(n, dtype=torch.bool))
         self.last_jump_ended = z(n, dtype=torch.bool)  #: a jump landed at the last step
         self.jump_count = z(n)
         self.apex_err_sum = z(n)
@@ -124,16 +125,9 @@ class LunarPronkEnv(VecEnv):
         self.touchdown_roll = z(n)
         self.touchdown_pitch = z(n)
         self.episode_sums = {k: z(n) for k in self.reward_names}
-        # history ring: newest frame at self._ptr
-        self._ring_len = (cfg.obs.long_len - 1) * cfg.obs.long_stride + 1
-        self._ring_len = max(self._ring_len, cfg.obs.short_len)
-        self._ring = z(n, self._ring_len, OBS_DIM)
-        self._ptr = 0
-        L, oc = self._ring_len, cfg.obs
-        ptrs = torch.arange(L, device=dev).unsqueeze(1)
-        #: for each ring position of the newest frame, the ring slots of the windows, oldest first
-        self._short_slots = (ptrs - torch.arange(oc.short_len - 1, -1, -1, device=dev)) % L
-        self._long_slots = (ptrs - oc.long_stride * torch.arange(oc.long_len - 1, -1, -1, device=dev)) % L
+        #: the frame ring of H_s and H_l (dhim/envs/history.py, the rule the C-MuJoCo runtime uses too)
+        windows = history_windows(cfg.obs)
+        self.history = HistoryRing(z(n, ring_size(windows), OBS_DIM), windows, torch)
         # logging accumulators (device)
         self._acc: dict[str, torch.Tensor] = {}
         #: worlds reset for NaN/explosion and for a buffer overflow (of which: past njmax, pool full)
@@ -145,8 +139,20 @@ class LunarPronkEnv(VecEnv):
         self.fixed_h_cmd: torch.Tensor | None = None
         #: per-env statistics of the episodes that ended at the last step (full (N,) tensors)
         self.last_episode: dict[str, torch.Tensor] = {}
+        self._setup()
         self._update_state()
         self.reset()
+
+    # ------------------------------------------------------------------ setup hooks
+    def _setup(self) -> None:
+        """Hook: what a scene on top of this task adds (dhim.matrix's MatrixEnv: its rig and digital
+        twin), built once the simulator and the per-env state exist, before the first state update
+        and reset (here: nothing)."""
+
+    def _reset_scene(self, mask: torch.Tensor, qpos: torch.Tensor, qvel: torch.Tensor) -> None:
+        """Hook: the rest of the reset worlds' state, written in place into the spawn's ``qpos`` /
+        ``qvel`` (full (N, nq) / (N, nv); rows where ``mask`` is True are used) before the one
+        reset of the simulator (here: nothing; MatrixEnv: platform, belt and counterweight)."""
 
     # ------------------------------------------------------------------ helpers
     def _nominal_gravity_mps2(self) -> float:
@@ -195,7 +201,7 @@ class LunarPronkEnv(VecEnv):
         feet = s.geom_xpos[:, self.foot_geoms]  # (N, 4, 3)
         self.foot_heights = feet[..., 2] - self.foot_radius - s.heights.height_at(feet[..., :2])
         self.foot_contact = s.in_contact(self._foot_lut)
-        self.roll, self.pitch = R.roll_pitch_from_quat(self.base_quat)
+        self.roll, self.pitch = roll_pitch(self.base_quat, torch)
 
     # ------------------------------------------------------------------ VecEnv
     def get_observations(self) -> TensorDict:
@@ -203,7 +209,8 @@ class LunarPronkEnv(VecEnv):
 
     def step(self, actions: torch.Tensor):
         """One policy step. The hooks a scene on top of this task overrides (dhim.matrix's
-        MatrixEnv): _before_physics, _after_physics, _termination_causes, _reward, _after_step."""
+        MatrixEnv): _before_physics, _after_physics, _termination_causes, _reward, _after_step;
+        and at setup and reset: _setup, _reset_scene."""
         self.sim.step(self._apply_actions(actions))
         self._after_physics()
         bad = self._count_bad_worlds()
@@ -265,7 +272,7 @@ class LunarPronkEnv(VecEnv):
             "bad_world": bad,
         }
 
-    def _after_step(self, phase: R.Phase, dones: torch.Tensor, time_out: torch.Tensor,
+    def _after_step(self, phase: rewards.Phase, dones: torch.Tensor, time_out: torch.Tensor,
                     causes: dict[str, torch.Tensor]) -> None:
         """Hook: after the reward, before the episode statistics and resets (here: start the
         disturbance pulses of the worlds that entered a phase)."""
@@ -282,7 +289,7 @@ class LunarPronkEnv(VecEnv):
         """The jump rule of dhim/envs/jumps.py on this step's state. Returns (touchdown,
         touchdown, landing_ok): a jump ends at its touchdown, where it is counted, its apex
         scored and its landing judged by roll and pitch."""
-        self.jump_state, touchdown = J.jump_step(self.jump_state, self.com_height, self.foot_contact.any(-1),
+        self.jump_state, touchdown = jumps.jump_step(self.jump_state, self.com_height, self.foot_contact.any(-1),
                                                  self.h_thr_m, self.cfg.landing.min_air_steps, torch)
         apex = self.jump_state.apex
         self.jump_count = self.jump_count + touchdown.float()
@@ -304,23 +311,23 @@ class LunarPronkEnv(VecEnv):
     @property
     def policy_airborne(self) -> torch.Tensor:
         """(N,) bool: no foot on the ground and not the spawn's drop (what R_apex pays)."""
-        return J.policy_airborne(self.jump_state)
+        return jumps.policy_airborne(self.jump_state)
 
     # ------------------------------------------------------------------ reward
-    def phase(self) -> R.Phase:
+    def phase(self) -> rewards.Phase:
         """(v_thr, G, I_up, I_down) of the current state."""
-        v_thr = R.takeoff_velocity_threshold(self.h_cmd, self.h_stance_m, self.g_nominal_mps2, self.cfg.reward.alpha)
-        g, up, down = R.phase_indicators(self.com_height, self.v_z, self.h_thr_m, v_thr)
-        return R.Phase(v_thr, g, up, down)
+        v_thr = rewards.takeoff_velocity_threshold(self.h_cmd, self.h_stance_m, self.g_nominal_mps2, self.cfg.reward.alpha)
+        g, up, down = rewards.phase_indicators(self.com_height, self.v_z, self.h_thr_m, v_thr)
+        return rewards.Phase(v_thr, g, up, down)
 
-    def _reward(self, phase: R.Phase, jump_ended: torch.Tensor, terminated: torch.Tensor) -> torch.Tensor:
+    def _reward(self, phase: rewards.Phase, jump_ended: torch.Tensor, terminated: torch.Tensor) -> torch.Tensor:
         """Hook: this step's reward (N,): sum of reward.scales[name] * term, over the terms by
         name (dhim.envs.rewards.TERMS); each weighted term is also in ``reward_terms``."""
         if self.cfg.reward.gated:
             w_takeoff, w_flight, w_land = phase.weights
         else:
             w_takeoff = w_flight = w_land = torch.ones_like(phase.g)
-        ctx = R.RewardContext(self, self.cfg.reward, phase, w_takeoff, w_flight, w_land, jump_ended, terminated)
+        ctx = rewards.RewardContext(self, self.cfg.reward, phase, w_takeoff, w_flight, w_land, jump_ended, terminated)
         total = torch.zeros(self.num_envs, device=self.device)
         terms = {}
         for name, fn, scale in self._weighted_terms:
@@ -340,7 +347,7 @@ class LunarPronkEnv(VecEnv):
             self.episode_sums[name] = self.episode_sums[name] + v
 
     # ------------------------------------------------------------------ disturbances
-    def _trigger_disturbance(self, phase: R.Phase) -> None:
+    def _trigger_disturbance(self, phase: rewards.Phase) -> None:
         """Start a pulse when a world enters the takeoff or landing phase (rising edge of its
         phase weight), with the configured probability, unless one is running."""
         dc = self.cfg.sim2real.disturbance
@@ -444,23 +451,18 @@ class LunarPronkEnv(VecEnv):
             self.friction = torch.where(mask, mu, self.friction)
             fr = self.sim.geom_friction
             fr[:, self.foot_geoms, 0] = self.friction.unsqueeze(-1)
-        # spawn pose: above the highest ground under the CoM and the feet; some in the air
+        # spawn pose (dhim/envs/spawn.py): above the highest ground under the CoM and the feet,
+        # no foot inside the terrain whatever the joint noise does to the pose; some in the air
         sc = cfg.spawn
         origin = self.curriculum.env_origins() if self.curriculum is not None else torch.zeros(n, 3, device=dev)
         xy = origin[:, :2] + self._rand(-sc.xy_noise_m, sc.xy_noise_m, n, 2)
         yaw = self._rand(-math.pi, math.pi, n) if sc.random_yaw else torch.zeros(n, device=dev)
         q_yaw = yaw_quat(yaw)
-        feet = quat_rotate(q_yaw.unsqueeze(1).expand(-1, 4, -1), self._stance_feet_b.expand(n, -1, -1))
-        feet_xy = xy.unsqueeze(1) + feet[..., :2]  # (n, 4, 2)
-        under_com = self.sim.heights.height_at(xy)
-        ground = torch.maximum(under_com, self.sim.heights.height_at(feet_xy).amax(-1))
-        stance_z = self.sim.stance_qpos_t[2]
-        # on the ground: no foot inside the terrain, whatever the joint noise does to the pose
-        z = ground + stance_z + sc.height_offset_m + self._noise_drop_m
-        # in the air: the CoM at h_cmd above the terrain under it (and still no foot inside it)
+        feet_xy = stance_feet_xy(xy, yaw, self._stance_feet_b[:, :2], torch)  # (n, 4, 2)
         air = self._rand(0.0, 1.0, n) < sc.air_fraction
-        z_air = under_com + stance_z + (self.h_cmd - self.stance_com_m).clamp(min=0.0)
-        z = torch.where(air, torch.maximum(z, z_air), z)
+        z = spawn_base_height(self.sim.heights.height_at(xy), self.sim.heights.height_at(feet_xy),
+                              self.sim.stance_qpos_t[2], sc.height_offset_m, self._noise_drop_m, torch,
+                              air=air, h_cmd=self.h_cmd, stance_com_m=self.stance_com_m)
         qpos = self.sim.stance_qpos_t.expand(n, -1).clone()
         qpos[:, 0:2] = xy
         qpos[:, 2] = z
@@ -469,6 +471,7 @@ class LunarPronkEnv(VecEnv):
         qvel = torch.zeros_like(self.sim.qvel)
         vx_air = torch.where(air, self.vx_cmd, torch.zeros_like(self.vx_cmd))  # at the apex: forward speed only
         qvel[:, 0:3] = quat_rotate(q_yaw, torch.stack([vx_air, torch.zeros_like(vx_air), torch.zeros_like(vx_air)], -1))
+        self._reset_scene(mask, qpos, qvel)
         self.sim.reset_worlds(mask, qpos, qvel, ctrl=qpos[:, 7:19])
         # bookkeeping
         zero = torch.zeros(n, device=dev)
@@ -482,7 +485,7 @@ class LunarPronkEnv(VecEnv):
                      "prev_w_takeoff", "prev_w_land", "touchdown_roll", "touchdown_pitch"):
             setattr(self, name, torch.where(mask, zero, getattr(self, name)))
         js = self.jump_state
-        self.jump_state = J.JumpState(torch.where(mask, torch.zeros_like(js.air_steps), js.air_steps),
+        self.jump_state = jumps.JumpState(torch.where(mask, torch.zeros_like(js.air_steps), js.air_steps),
                                       torch.where(mask, zero, js.apex), js.high & ~mask, torch.where(mask, air, js.spawn))
         for k in self.episode_sums:
             self.episode_sums[k] = torch.where(mask, zero, self.episode_sums[k])
@@ -501,12 +504,9 @@ class LunarPronkEnv(VecEnv):
         clean = self._proprio()
         noise = (2.0 * torch.rand(clean.shape, device=self.device, generator=self.gen) - 1.0) * self._noise_vec
         o = (clean + noise).clamp(-oc.clip, oc.clip)
-        # history ring: newest at _ptr; a reset env's ring holds only its first frame
-        self._ptr = (self._ptr + 1) % self._ring_len
-        self._ring[:, self._ptr] = o
-        self._ring = torch.where(reset_mask.view(-1, 1, 1), o.unsqueeze(1).expand_as(self._ring), self._ring)
-        short = self._ring.index_select(1, self._short_slots[self._ptr]).reshape(self.num_envs, -1)
-        long = self._ring.index_select(1, self._long_slots[self._ptr]).reshape(self.num_envs, -1)
+        # a reset env's ring holds only its first frame
+        self.history.push(o, reset=reset_mask)
+        short, long = self.history.window("short"), self.history.window("long")
 
         # privileged critic input
         yaw_q = yaw_quat(heading(self.base_quat))

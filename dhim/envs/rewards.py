@@ -103,15 +103,6 @@ def landing_reward(v_z: torch.Tensor, foot_heights: torch.Tensor, w_h: float) ->
     return -v_z.square() - w_h * foot_heights.amax(-1)
 
 
-def roll_pitch_from_quat(q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Roll and pitch [rad] of a (w, x, y, z) quaternion, ZYX Euler convention."""
-    w, x, y, z = q.unbind(-1)
-    roll = torch.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = torch.asin((2.0 * (w * y - z * x)).clamp(-1.0, 1.0))
-    return roll, pitch
-
-
-
 # ====================================================================== the terms by name
 class RewardContext(NamedTuple):
     """What a reward term reads at one step."""

@@ -86,7 +86,6 @@ class MatrixEnv(LunarPronkEnv):
                                  task_gravity_mps2=env_cfg.sim.gravity_mps2)
         self._trials_host = trials
         self._virtual = terrain
-        self._matrix_ready = False
         super().__init__(matrix_env_cfg(env_cfg, len(trials), mcfg), device=device, episode_extras="accumulate",
                          spec_hook=self.scene.spec_hook)
 
@@ -95,9 +94,13 @@ class MatrixEnv(LunarPronkEnv):
         """The task's gravity is the one the testbed emulates (its physics runs at g_earth)."""
         return self.scene.target_gravity_mps2
 
-    def _setup_matrix(self) -> None:
+    def _setup(self) -> None:
+        """The rig, the twin and the trial records (LunarPronkEnv's hook: the simulator exists, the
+        first reset has not run). Each trial's speed and h_cmd are its worlds' commands at every
+        reset (the base env's fixed commands, as evaluation sets them)."""
         n, dev = self.num_envs, self.device
         self.trials = self._trials_host.to(dev)
+        self.fixed_vx_cmd, self.fixed_h_cmd = self.trials.speed, self.trials.h_cmd
         self.rig = MatrixRig(self.scene, self.sim)
         self.twin = DigitalTwin(self.mcfg, self._virtual, n, dev)
         self.g_earth = float(self.mcfg.suspension.earth_gravity_mps2)
@@ -122,13 +125,10 @@ class MatrixEnv(LunarPronkEnv):
         self.avatar_distance = z(n)
         self.off_deck = z(n, dtype=torch.bool)
         self.deck_xy = z(n, 2)
-        self._matrix_ready = True
 
     # ------------------------------------------------------------------ state
     def _update_state(self) -> None:
         super()._update_state()
-        if not self._matrix_ready:
-            return
         # heights relative to the belt plane (the platform tilts about a pivot on it)
         com_p = self.rig.to_platform(self.com_w)
         self.com_height = com_p[:, 2]
@@ -138,26 +138,21 @@ class MatrixEnv(LunarPronkEnv):
         self.deck_xy = com_p[:, :2]
 
     # ------------------------------------------------------------------ reset
-    def _reset(self, mask: torch.Tensor) -> None:
-        if not self._matrix_ready:
-            self._setup_matrix()
-        super()._reset(mask)  # commands, spawn pose, bookkeeping, histories' reset mask
+    def _reset_scene(self, mask: torch.Tensor, qpos: torch.Tensor, qvel: torch.Tensor) -> None:
+        """The testbed's part of a reset (LunarPronkEnv's hook, before its one reset of the
+        worlds): the lab's gravity in every world (the base env writes -gravity_mps2, which here is
+        what the critic would be told), platform level (it slews to the twin's first command), belt
+        at the trial speed, counterweight with the cable just taut for the spawn pose, the avatar at
+        its start."""
         tr = self.trials
-        self.vx_cmd = torch.where(mask, tr.speed, self.vx_cmd)
-        self.h_cmd = torch.where(mask, tr.h_cmd, self.h_cmd)
         self.sim.gravity[:, 2] = -self.g_earth
         self.gravity_mps2 = torch.where(mask, torch.full_like(self.gravity_mps2, self.scene.effective_gravity_mps2),
                                         self.gravity_mps2)  # what the critic would be told
-        # platform level (it slews to the twin's first command), belt at the trial speed,
-        # counterweight with the cable just taut
         zero = torch.zeros(self.num_envs, device=self.device)
         self.rig.set_tilt(zero, zero, mask)
         self.twin.reset(mask, tr.start_xy, tr.yaw, tr.scene, tr.speed)
         self.rig.belt_speed = torch.where(mask, tr.speed, self.rig.belt_speed)
-        qpos, qvel = self.sim.qpos.clone(), self.sim.qvel.clone()
         self.rig.fill_reset(qpos, qvel, self.rig.belt_speed)
-        self.sim.reset_worlds(mask, qpos, qvel)
-        self._update_state()
 
     # ------------------------------------------------------------------ step hooks
     # LunarPronkEnv.step runs the step; the testbed differs in what acts on the worlds (the
