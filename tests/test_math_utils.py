@@ -17,7 +17,8 @@ def test_roll_pitch_of_known_rotations(xp):
     q = xp.asarray([[math.cos(0.15), math.sin(0.15), 0.0, 0.0],  # roll 0.3 about x
                     [math.cos(-0.1), 0.0, math.sin(-0.1), 0.0],  # pitch -0.2 about y
                     [math.cos(0.4), 0.0, 0.0, math.sin(0.4)],  # yaw only
-                    [0.70710679, 0.0, 0.70710679, 0.0]], dtype=xp.float64)  # pitch +90 deg: asin's argument just above 1, clipped
+                    [0.70710679, 0.0, 0.70710679, 0.0]],  # pitch +90 deg: asin's argument just above 1, clipped
+                   dtype=xp.float64)
     roll, pitch = roll_pitch(q, xp)
     assert [float(v) for v in roll[:3]] == pytest.approx([0.3, 0.0, 0.0], abs=1e-6)
     assert [float(v) for v in pitch] == pytest.approx([0.0, -0.2, 0.0, math.pi / 2], abs=1e-6)

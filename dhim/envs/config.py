@@ -28,7 +28,8 @@ class CommandCfg:
     #: covers 0 and the paper's treadmill speeds 0.3 / 0.5 / 0.7
     vx_range_mps: list[float] = field(default_factory=lambda: [0.0, 0.7])
     vx_choices_mps: list[float] = field(default_factory=list)  #: e.g. [0.0, 0.3, 0.5, 0.7] to draw only those
-    h_cmd_range_m: list[float] = field(default_factory=lambda: [0.5, 0.65])  #: commanded apex CoM height (stance 0.28 m)
+    #: commanded apex CoM height (stance 0.28 m)
+    h_cmd_range_m: list[float] = field(default_factory=lambda: [0.5, 0.65])
 
     def validate(self, path: str) -> None:
         _range(f"{path}.vx_range_mps", self.vx_range_mps)

@@ -49,7 +49,8 @@ class HistoryRing:
         self.ptr = 0
         ptrs = xp.arange(self.size)[:, None]
         #: per window, the slots for each position of the newest frame: (size, len), built once
-        self._slots = {name: self._on_device(window_slots(ptrs, n, s, self.size, xp)) for name, (n, s) in self.windows.items()}
+        self._slots = {name: self._on_device(window_slots(ptrs, n, s, self.size, xp))
+                       for name, (n, s) in self.windows.items()}
 
     def _on_device(self, idx):
         to = getattr(idx, "to", None)  # torch: the buffer's device; numpy: as it is

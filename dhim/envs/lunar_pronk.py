@@ -76,7 +76,7 @@ class LunarPronkEnv(VecEnv):
         #: the reward's terms (dhim.envs.rewards.TERMS) that reward.scales lists: summed, logged
         self.reward_names = cfg.reward.term_names()
         if not self.reward_names:
-            raise ConfigError("reward.scales lists no reward term: the reward would be 0 (configs/reward/phase.yaml)")
+            raise ConfigError("reward.scales lists no reward term: the reward would be 0 (RewardCfg.scales)")
         self._weighted_terms = [(k, rewards.TERMS[k], float(cfg.reward.scales[k])) for k in self.reward_names]
         s = self.sim
         self.foot_geoms = torch.tensor(s.foot_geoms, device=dev)

@@ -8,7 +8,8 @@ h_thr = near-ground threshold, v_thr = alpha * sqrt(2 g_moon (h_cmd - h_stance))
 ``TERMS`` (end of this file) names the terms of R: each is a function of the step's
 ``RewardContext`` returning the term unweighted; the env multiplies it by its outer weight
 ``reward.scales[name]`` and sums. Adding a term: one ``@term("name")`` function here and one
-``name: weight`` line under ``scales`` in configs/reward/phase.yaml (+ its test).
+``"name": weight`` entry in the default of ``RewardCfg.scales`` (dhim/envs/config.py; reward=phase
+is those defaults, reward=paper names its own terms) (+ its test).
 """
 
 from __future__ import annotations

@@ -2,8 +2,9 @@
 
 One ``EstimatorCfg`` describes both the networks (read by the actor model that owns them) and
 their training (read by :class:`dhim.algo.ppo.DHPPO`, from the actor). The train script puts the
-chosen estimator (these defaults, and ``configs/estimator/<variant>.yaml``'s differences) into ``actor.estimator`` of the rsl-rl runner dict
-(see :func:`dhim.algo.apply_estimator_cfg`), its one place. Its history lengths ``short_len`` /
+chosen estimator (these defaults, plus ``configs/estimator/<variant>.yaml``'s differences) into
+``actor.estimator`` of the rsl-rl runner dict (see :func:`dhim.algo.apply_estimator_cfg`), its one
+place. Its history lengths ``short_len`` /
 ``long_len`` are interpolated from the env's ``task.obs`` in the YAML, so they cannot disagree.
 
 Defaults that the paper leaves open, and why:

@@ -134,8 +134,8 @@ class TerrainCfg:
     # Share of the columns of each type, by type name (normalised; a type left out gets none):
     # 20 columns -> 1 pure flat, 2 flat, 3 perlin flat, 2 smooth, 2 rough, 3 perlin slope,
     # 2 obstacles, 2 crater, 3 perlin crater. The Perlin types get the most columns: the fBm
-    # field is the paper's model of the lunar surface texture. (configs/terrain/curriculum.yaml
-    # holds the same; tests check that they agree.)
+    # field is the paper's model of the lunar surface texture. (configs/terrain/curriculum.yaml is
+    # these defaults: it repeats none of them.)
     proportions: dict[str, float] = field(
         default_factory=lambda: {
             "pure_flat": 0.05,

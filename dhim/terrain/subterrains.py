@@ -2,8 +2,8 @@
 their registry ``SUBTERRAINS`` — the one list of terrain types: ``TERRAIN_TYPES`` (their order:
 the column blocks of the grid, the tie-break of the column counts), the names that
 ``proportions`` and ``--types`` accept and the labels of the renders all come from it. A new
-type is one function here under ``@subterrain("Label")`` (plus its share in
-configs/terrain/curriculum.yaml and its test).
+type is one function here under ``@subterrain("Label")`` (plus its share in the default of
+``TerrainCfg.proportions``, which configs/terrain/curriculum.yaml is, and its test).
 
 A patch is ``cfg.patch_size_m`` on a side, sampled at its vertices: shape (n + 1, n + 1) with
 n = patch_size_m / cell_size_m, sample (i, j) at patch-local (i * cell, j * cell) metres,
