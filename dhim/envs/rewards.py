@@ -8,7 +8,8 @@ h_thr = near-ground threshold, v_thr = alpha * sqrt(2 g_moon (h_cmd - h_stance))
 ``TERMS`` (end of this file) names the terms of R: each is a function of the step's
 ``RewardContext`` returning the term unweighted; the env multiplies it by its outer weight
 ``reward.scales[name]`` and sums. Adding a term: one ``@term("name")`` function here and one
-``name: weight`` line under ``scales`` in configs/reward/phase.yaml (+ its test).
+``"name": weight`` entry in the default of ``RewardCfg.scales`` (dhim/envs/config.py; reward=phase
+is those defaults, reward=paper names its own terms) (+ its test).
 """
 
 from __future__ import annotations
@@ -101,15 +102,6 @@ def flight_reward(roll: torch.Tensor, pitch: torch.Tensor, w_f: float) -> torch.
 def landing_reward(v_z: torch.Tensor, foot_heights: torch.Tensor, w_h: float) -> torch.Tensor:
     """R_land = -v_z^2 - w_h max_i h_foot,i (foot heights above the terrain, (N, 4))."""
     return -v_z.square() - w_h * foot_heights.amax(-1)
-
-
-def roll_pitch_from_quat(q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Roll and pitch [rad] of a (w, x, y, z) quaternion, ZYX Euler convention."""
-    w, x, y, z = q.unbind(-1)
-    roll = torch.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = torch.asin((2.0 * (w * y - z * x)).clamp(-1.0, 1.0))
-    return roll, pitch
-
 
 
 # ====================================================================== the terms by name
