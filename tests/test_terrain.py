@@ -502,7 +502,10 @@ def test_every_terrain_preset_generates_bit_identically_to_before():
         cfg = build_env_cfg(compose([f"terrain={name}", "device=cpu"]), num_envs=1).terrain
         was = old["env_terrain"][name]
         assert cfg.shares() == was["proportions"], name
-        assert to_dict(cfg) == dict(was, proportions=proportions_by_name(was["proportions"])), name
+        # the curriculum's rules changed since (promote_min_jumps, issue 22): not the terrain's shape
+        now = to_dict(cfg)
+        now["curriculum"] = {k: v for k, v in now["curriculum"].items() if k in was["curriculum"]}
+        assert now == dict(was, proportions=proportions_by_name(was["proportions"])), name
         m = generate_terrain(cfg)
         gen = old["terrain_gen"][name]
         assert [int(t) for t in m.col_types] == gen["col_types"] and m.col_type_names() == gen["col_type_names"]
