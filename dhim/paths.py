@@ -2,7 +2,7 @@
 
 In a checkout (and an editable install) they sit beside the package, at the repository's root;
 a wheel (``pip install .``, ``pip install dhim-*.whl``) ships them inside the package as
-``dhim/configs`` and ``dhim/assets`` (``[tool.setuptools]`` in pyproject.toml maps them there).
+``dhim/configs`` and ``dhim/assets`` (setup.py maps them there).
 Both layouts resolve here, so every command works the same from any folder.
 """
 

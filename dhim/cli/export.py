@@ -6,7 +6,7 @@ policy.onnx: inputs obs (B, 45), short_hist (B, 270), long_hist (B, 675); output
 (B, 12) and estimates (B, 4: v_x, v_y, v_z, h) — or obs -> actions for estimator=none.
 policy.json: joint order, nominal pose, action scale/clip, PD gains, torque limit, observation
 layout/scales/clip, noise (off at deploy), histories, rates, gravity, commands, episode rules,
-physics settings and terrain (README, "Sim-to-sim and deployment").
+physics settings and terrain (docs/deploy.md).
 """
 
 from __future__ import annotations

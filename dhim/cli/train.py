@@ -3,7 +3,7 @@
 
 Sweeps (one run dir each):  dhim-train -m estimator=dual,short_only,long_only reward=phase,no_phase
 Resume a stopped run:        dhim-train resume=runs/<run dir>
-See README.md for the config groups and keys.
+The config groups and keys: docs/configuration.md.
 """
 
 from __future__ import annotations

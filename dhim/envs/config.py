@@ -194,7 +194,7 @@ class TerminationCfg:
     #: 2026-12-15) the states on the way to a blow-up were paid R_land = -v_z^2 of up to
     #: -2500 per step and fed the estimator 20-50 m/s targets. Those were contact blow-ups
     #: (mujoco-warp's heightfield witness points, fixed in dhim/sim/mjw_fixes.py); this stays as the
-    #: net for any other (README, "Non-finite worlds").
+    #: net for any other (docs/simulator.md, "Non-finite worlds and blow-ups").
     max_speed_mps: float = 10.0  #: a safety limit, not the task: a resumed run takes today's (RESUME_TODAY)
 
     def validate(self, path: str) -> None:

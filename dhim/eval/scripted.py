@@ -149,7 +149,7 @@ def scripted_env_cfg(env_cfg, num_envs: int, vx_cmd: float, h_cmd: float, second
     )
 
 
-#: the command grid the reward is checked over (tests/test_reward_behaviours.py, README)
+#: the command grid the reward is checked over (tests/test_reward_behaviours.py, docs/task.md)
 GRID_H_CMD_M = (0.5, 0.575, 0.65)
 GRID_VX_CMD_MPS = (0.0, 0.5)
 

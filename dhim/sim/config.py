@@ -19,7 +19,7 @@ ROBOT_COLLISION_CLASSES = ("trunk", "hipcol", "thigh", "calf", "foot")
 @dataclass
 class SimCfg:
     """Physics settings. Defaults: HIMLoco/legged_gym A1 control, Menagerie contact model,
-    except where a measurement (scripts/bench.py, README "Performance") chose otherwise."""
+    except where a measurement (scripts/bench.py, docs/performance.md) chose otherwise."""
 
     robot_xml: str = "assets/a1/a1.xml"  #: relative to the repository root, or absolute
     timestep_s: float = 0.005

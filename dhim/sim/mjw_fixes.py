@@ -1,6 +1,6 @@
 """A fix for mujoco-warp's heightfield contacts (4.0.0 and 4.1.0), applied before any kernel is built.
 
-Found with dhim-blowup-probe (README "Non-finite worlds"; the upstream report is
+Found with dhim-blowup-probe (docs/simulator.md; the upstream report is
 docs/upstream/mujoco_warp_hfield_witness.md): when a sphere or capsule touches a heightfield
 prism's side (``_inflate``) or sinks deeper than its radius (``_epa_witness``), mujoco-warp moves
 the contact's witness point onto the prism's top triangle with the affine coordinates
@@ -32,14 +32,14 @@ source for source, those of a mujoco-warp release it was checked on (``KNOWN_SOU
 4.1.0, whose ``_epa_witness`` differs by an unrelated coplanar-face fallback); otherwise, or if
 the sources cannot be read, it is not applied and a warning says why — never an exception at
 import. ``STATUS`` records what happened; training refuses to start with a heightfield unless the
-fix is in place or the user opted out (``require()``, README "Non-finite worlds").
+fix is in place or the user opted out (``require()``, docs/simulator.md).
 
 Not fixed here (found with it): the same two callers take a capsule's deepest point as its
 support point along the *position* ``x`` in the heightfield frame, not along -z, i.e. the end
 farther from the terrain's centre; a calf standing on its lower end then gets a 5-7 cm contact
 measured from its upper end, with the normal pointing down. It does not blow worlds up (the
 policy probe counts none with this fix alone); fixing it means changing mujoco-warp's functions
-themselves, which belongs upstream (see README).
+themselves, which belongs upstream (docs/simulator.md, "A second fault").
 """
 
 from __future__ import annotations
@@ -169,7 +169,7 @@ def _refuse(reason: str, version: str) -> FixStatus:
     STATUS = FixStatus("refused", reason, version)
     warnings.warn(f"dhim.sim.mjw_fixes: heightfield witness fix NOT applied: {reason}. Worlds far from a "
                   "heightfield's centre may blow up; training refuses to start on a heightfield unless "
-                  f"allow_unfixed_hfield=true or {ENV_VAR}=0 (README, 'Non-finite worlds')",
+                  f"allow_unfixed_hfield=true or {ENV_VAR}=0 (docs/simulator.md)",
                   RuntimeWarning, stacklevel=3)
     return STATUS
 
