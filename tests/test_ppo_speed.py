@@ -10,6 +10,8 @@ import json
 import pytest
 import torch
 
+import dhim
+
 from dhim.algo.ppo import DHPPO, adapted_lr
 from dhim.config import build_env_cfg, compose
 from dhim.utils.sync_check import HostSyncRecorder
@@ -58,7 +60,7 @@ def test_update_reads_the_host_once_and_never_inside_its_minibatch_loops(env, va
     alg = collected(env, f"estimator={variant}")
     with HostSyncRecorder() as rec:
         losses = alg.update()
-    ours = [e for e in rec.events if "/dhim/" in e[1]]
+    ours = rec.events_in(dhim)  # dhim's own files, by the package's directory (not a "/dhim/" in the path)
     assert len(ours) == 1 and "_to_floats" in ours[0][1], ours  # the one read of all loss values
     rest = [e for e in rec.events if e not in ours]
     # what remains: rsl-rl's normalizers making their batch count from a host int, once per update
@@ -107,8 +109,10 @@ def test_sync_free_update_learns_exactly_what_rsl_rls_update_learns(env, desired
     for k in a:
         torch.testing.assert_close(a[k], b[k], rtol=1e-5, atol=1e-6, msg=k)
     assert ours.keys() == theirs.keys()
+    # the logged means: rsl-rl sums each minibatch's loss as a Python float (float64), ours on the
+    # device in float32 and reads once: the same numbers to float32 rounding over 20 minibatches
     for k in ("value", "surrogate", "entropy", "est_total", "mse_vx"):
-        assert ours[k] == pytest.approx(theirs[k], rel=1e-5, abs=1e-7), k
+        assert ours[k] == pytest.approx(theirs[k], rel=1e-4, abs=1e-7), k
     assert ours["kl_before_ppo"] < 1e-6 and theirs["kl_before_ppo"] < 1e-6
 
 
