@@ -202,3 +202,17 @@ def test_table_one_counts_jumps_so_that_standing_cannot_pass_for_pronking():
     assert s["Landing SR (%)"] == pytest.approx(100.0 * 15 / 18) and s["Height Err. (m)"] == pytest.approx(0.66 / 18)
     stand = m.summary(t([True, False, False]))
     assert stand["Survival (s)"] == 20.0 and stand["Jumps/ep."] == 0.0 and stand["Jumped (%)"] == 0.0
+
+
+@pytest.mark.parametrize("command", ["evaluate", "matrix_eval"])
+def test_a_missing_checkpoint_or_a_label_count_is_refused_before_anything_loads(command, tmp_path, capsys):
+    import importlib
+
+    main = importlib.import_module(f"dhim.cli.{command}").main
+    there = tmp_path / "model_1.pt"
+    there.write_bytes(b"")  # exists: the checks come before any loading
+    for argv, needle in ([["--checkpoint", str(tmp_path / "nope.pt")], "checkpoint not found: " + str(tmp_path / "nope.pt")],
+                         [["--checkpoint", str(there), "--labels", "a", "b"], "--labels needs one label per checkpoint"]):
+        with pytest.raises(SystemExit) as e:
+            main(argv)
+        assert e.value.code == 2 and needle in capsys.readouterr().err

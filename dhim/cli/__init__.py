@@ -10,3 +10,16 @@ Options that override config keys outside Hydra (``dhim-bench --sim``, ``dhim-co
 dhim.utils.config.parse_overrides (OmegaConf's dotlist); presets (``--terrain``, ``--preset``,
 ``--sim2real``) are loaded by dhim.config.load_preset.
 """
+
+
+def check_checkpoints(parser, checkpoints: list[str], labels: list[str] | None) -> None:
+    """The checks every command that takes ``--checkpoint PATH [PATH ...]`` (and ``--labels``)
+    makes before it loads anything: one label per checkpoint, every path there; a usage error
+    naming the offending one otherwise."""
+    from pathlib import Path
+
+    if labels and len(labels) != len(checkpoints):
+        parser.error("--labels needs one label per checkpoint")
+    for c in checkpoints:
+        if not Path(c).exists():
+            parser.error(f"checkpoint not found: {c}")

@@ -20,6 +20,8 @@ import argparse
 import time
 from pathlib import Path
 
+from dhim.cli import check_checkpoints
+
 #: defaults of the Table I run; the parser's defaults are None so that --matrix can tell
 #: which flags the user gave
 DEFAULTS = {"episodes": 100, "speeds": [0.3, 0.5, 0.7], "sim2real": "none", "seed": 12345, "device": "auto"}
@@ -95,13 +97,9 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"unrecognized arguments: {' '.join(rest)}")
     if not args.checkpoint:
         p.error("the following arguments are required: --checkpoint")
-    if args.labels and len(args.labels) != len(args.checkpoint):
-        p.error("--labels needs one label per checkpoint")
+    check_checkpoints(p, args.checkpoint, args.labels)
     from dhim.eval.evaluate import EvalSpec, evaluate_checkpoint, plan_evaluation, write_tables
 
-    for c in args.checkpoint:
-        if not Path(c).exists():
-            p.error(f"checkpoint not found: {c}")
     opt = {k: (getattr(args, k) if getattr(args, k) is not None else v) for k, v in DEFAULTS.items()}
     spec = EvalSpec(episodes=opt["episodes"], speeds=tuple(opt["speeds"]),
                     types=tuple(args.types) if args.types is not None else None,

@@ -19,6 +19,8 @@ import sys
 import time
 from pathlib import Path
 
+from dhim.cli import check_checkpoints
+
 
 def _parse_set(p: argparse.ArgumentParser, items: list[str]) -> dict:
     """``--set key.path=value ...`` as a nested dict (dhim.utils.config.parse_overrides)."""
@@ -76,11 +78,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if not args.checkpoint and not args.scripted:
         p.error("give --checkpoint PATH [PATH ...] and/or --scripted zero (or --tension-demo)")
-    if args.labels and len(args.labels) != len(args.checkpoint):
-        p.error("--labels needs one label per checkpoint")
-    for c in args.checkpoint:
-        if not Path(c).exists():
-            p.error(f"checkpoint not found: {c}")
+    check_checkpoints(p, args.checkpoint, args.labels)
 
     from dhim.matrix.config import load_matrix_cfg
 
