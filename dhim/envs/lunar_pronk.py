@@ -214,7 +214,7 @@ class LunarPronkEnv(VecEnv):
         self.sim.step(self._apply_actions(actions))
         self._after_physics()
         bad = self._count_bad_worlds()
-        jump_ended, _, _ = self._update_jumps()
+        jump_ended = self._update_jumps()
         phase = self.phase()  # once per step, handed to the reward and the disturbance trigger
         causes = self._termination_causes(bad)
         terminated = functools.reduce(operator.or_, causes.values())
@@ -285,10 +285,10 @@ class LunarPronkEnv(VecEnv):
         return self._obs, self.extras
 
     # ------------------------------------------------------------------ jumps
-    def _update_jumps(self):
-        """The jump rule of dhim/envs/jumps.py on this step's state. Returns (touchdown,
-        touchdown, landing_ok): a jump ends at its touchdown, where it is counted, its apex
-        scored and its landing judged by roll and pitch."""
+    def _update_jumps(self) -> torch.Tensor:
+        """The jump rule of dhim/envs/jumps.py on this step's state. Returns ``touchdown`` (N,):
+        a jump ends there, where it is counted, its apex scored and its landing judged by roll
+        and pitch."""
         self.jump_state, touchdown = jumps.jump_step(self.jump_state, self.com_height, self.foot_contact.any(-1),
                                                  self.h_thr_m, self.cfg.landing.min_air_steps, torch)
         apex = self.jump_state.apex
@@ -301,7 +301,7 @@ class LunarPronkEnv(VecEnv):
         self.touchdown_roll = torch.where(touchdown, self.roll, self.touchdown_roll)
         self.touchdown_pitch = torch.where(touchdown, self.pitch, self.touchdown_pitch)
         self.last_jump_ended = touchdown  # play.py marks jump cycles with it
-        return touchdown, touchdown, landing_ok
+        return touchdown
 
     @property
     def apex_h(self) -> torch.Tensor:
