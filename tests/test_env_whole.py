@@ -203,7 +203,7 @@ def test_air_spawn_drop_is_no_jump_no_landing_and_unpaid_but_a_real_flight_lands
         apex_paid += env.reward_terms["apex"].abs()
         flight_paid += env.reward_terms["flight"].abs()
     assert raw(env)["h"].max() < H_THR and env.foot_contact.any(-1).all()  # it has landed
-    assert env.jump_count.tolist() == [0, 0, 0] and env.landings.tolist() == [0, 0, 0]
+    assert env.jump_count.tolist() == [0, 0, 0]  # nor a landing: a landing is a jump's touchdown
     assert apex_paid.tolist() == [0, 0, 0]  # R_apex pays no spawn drop ...
     assert (flight_paid > 0).all()  # ... while the paper's flight term saw it (it is in the air: 1 - G = 1)
     assert not env.jump_state.spawn.any()
@@ -232,8 +232,8 @@ def test_air_spawn_drop_is_no_jump_no_landing_and_unpaid_but_a_real_flight_lands
         rp_at_touchdown[first] = torch.stack([x["roll"], x["pitch"]], -1)[first]
         airborne = torch.where(contact, torch.zeros_like(airborne), airborne + 1)
         apex_paid += env.reward_terms["apex"]
-        # the env counts the landing at the same step as the contact appears, never before
-        torch.testing.assert_close(env.landings, (touchdown_step >= 0).float())
+        # the env counts the jump (its landing) at the same step as the contact appears, never before
+        torch.testing.assert_close(env.jump_count, (touchdown_step >= 0).float())
     assert (touchdown_step > 20).all()
     assert env.jump_count.tolist() == [1, 1, 1]  # a real flight above h_thr: a jump
     assert (apex_paid > 0).all()
@@ -280,9 +280,8 @@ def test_scripted_hops_are_counted_as_jumps_with_their_apex_and_landings():
         err += torch.where(landed, (flight[1] - H_CMD).abs(), torch.zeros(2))
         good += (landed & (x["roll"].abs() <= 0.25) & (x["pitch"].abs() <= 0.25)).float()
     assert (jumps >= 3).all(), jumps  # real hops
-    assert env.jump_count.tolist() == jumps.tolist()
+    assert env.jump_count.tolist() == jumps.tolist()  # every jump ends in a landing, and only jumps do
     torch.testing.assert_close(env.apex_err_sum, err, atol=1e-5, rtol=0)
-    assert env.landings.tolist() == jumps.tolist()  # every jump ends in a landing, and only jumps do
     assert env.landing_successes.tolist() == good.tolist()
 
 
@@ -316,7 +315,8 @@ def test_curriculum_promotes_a_world_that_pronks_and_demotes_one_that_stands_aft
     assert dones[:2].tolist() == [True, True] and extras["time_outs"][:2].tolist() == [True, True], (dones, extras, env.alive_steps, env.last_episode["jumps"])
     last = env.last_episode
     assert last["jumps"][0] >= 2 and last["landing_success"][0] >= 0.8
-    assert last["jumps"][1] == 0 and last["landings"][1] == 0  # the spawn's drop is no landing
+    assert last["jumps"][1] == 0  # the spawn's drop is no jump, so no landing
+    assert torch.equal(last["landings"], last["jumps"])  # "landings": the jump count under its other name
     assert cur.levels[:2].tolist() == [2, 0]  # the pronk is promoted; standing is sent down
     # and it was respawned on its new patch: row 2 of its column, within the spawn noise
     origin = cur.patch_origins[2, cur.cols[0]]

@@ -196,7 +196,7 @@ def test_table_one_counts_jumps_so_that_standing_cannot_pass_for_pronking():
     t = torch.tensor
     m.add_episode_ends(t([True, True, True]), {
         "survival_s": t([20.0, 20.0, 12.0]), "time_out": t([1.0, 1.0, 0.0]), "jumps": t([0.0, 12.0, 6.0]),
-        "landings": t([0.0, 12.0, 6.0]), "landing_successes": t([0.0, 11.0, 4.0]), "apex_err_sum": t([0.0, 0.36, 0.3])})
+        "landing_successes": t([0.0, 11.0, 4.0]), "apex_err_sum": t([0.0, 0.36, 0.3])})
     s = m.summary()
     assert s["Jumps/ep."] == pytest.approx(6.0) and s["Jumped (%)"] == pytest.approx(200.0 / 3)
     assert s["Landing SR (%)"] == pytest.approx(100.0 * 15 / 18) and s["Height Err. (m)"] == pytest.approx(0.66 / 18)

@@ -380,6 +380,7 @@ def test_matrix_env_runs_the_policy_observations_and_the_twin_law(menv):
     res = env.trial_results()
     assert res["survival_s"][0] == pytest.approx(4.0) and res["survival_s"][1] == pytest.approx(4.0)
     assert res["reason"][0] == 1 and res["reason"][1] == 1  # time-out
+    assert torch.equal(res["landings"], res["jumps"])  # matrix_trials.csv's "landings": the jump count
     assert res["survival_s"][2] < 4.0 and int(res["reason"][2]) in (2, 3, 4)
     assert res["cable_samples"][0] > 0 and res["lift_min_kg"][0] > 0  # taut while standing
     # avatar: a standing robot on a still belt stays put in the virtual world

@@ -355,7 +355,8 @@ class MujocoRuntime:
 @dataclass
 class Bookkeeping:
     """The env's jump/landing counters for one episode: the same rule (dhim.envs.jumps.jump_step)
-    on numpy 0-d arrays. Evaluation spawns on the ground, so no flight is the spawn's."""
+    on numpy 0-d arrays. Evaluation spawns on the ground, so no flight is the spawn's. A landing
+    is a jump's touchdown, so ``jumps`` counts the landings too."""
 
     h_thr: float
     min_air_steps: int
@@ -364,7 +365,6 @@ class Bookkeeping:
                                                                np.asarray(False)))
     jumps: int = 0
     apex_err_sum: float = 0.0
-    landings: int = 0
     landing_successes: int = 0
 
     def step(self, h: float, h_cmd: float, any_contact: bool, roll: float, pitch: float) -> None:
@@ -373,7 +373,6 @@ class Bookkeeping:
         if touchdown:
             self.jumps += 1
             self.apex_err_sum += abs(float(self.state.apex) - h_cmd)
-            self.landings += 1
             self.landing_successes += int(abs(roll) <= self.tol and abs(pitch) <= self.tol)
 
 
@@ -394,12 +393,11 @@ class Sim2SimResult:
         out: dict[str, Any] = {f"{n} MSE": (float(self.sq_err[i] / self.est_steps) if self.est_steps else float("nan"))
                                for i, n in ((ESTIMATE_NAMES.index(k), k) for k in ("v_z", "v_x", "v_y", "h"))}
         jumps = sum(e["jumps"] for e in eps)
-        landings = sum(e["landings"] for e in eps)
         out.update({
             "steps": self.steps, "envs": 1, "episodes finished": len(eps),
             "falls": sum(1 for e in eps if not e["time_out"]),
-            "jumps": jumps, "landings": landings,
-            "Landing SR (%)": 100.0 * sum(e["landing_successes"] for e in eps) / landings if landings else float("nan"),
+            "jumps": jumps, "landings": jumps,  # an alias: every jump ends in its landing (play.py's key)
+            "Landing SR (%)": 100.0 * sum(e["landing_successes"] for e in eps) / jumps if jumps else float("nan"),
             "Height Err. (m)": sum(e["apex_err_sum"] for e in eps) / jumps if jumps else float("nan"),
             "Survival (s)": float(np.mean([e["survival_s"] for e in eps])) if eps else float("nan"),
             "sim wall time (s)": round(self.wall_s, 1),
@@ -464,7 +462,7 @@ def run_episodes(rt: MujocoRuntime, episodes: int = 1, seconds: float | None = N
         time_out = not terminated
         res.episodes.append({"survival_s": seconds if time_out else n * rt.dt, "episode_s": n * rt.dt,
                              "time_out": time_out, "jumps": book.jumps, "apex_err_sum": book.apex_err_sum,
-                             "landings": book.landings, "landing_successes": book.landing_successes})
+                             "landing_successes": book.landing_successes})
         if viewer is not None and not viewer.is_running():
             break
     res.wall_s = time.perf_counter() - t0

@@ -118,9 +118,10 @@ class LunarPronkEnv(VecEnv):
         #: drop after an air spawn (spawn.air_fraction: not the policy's, neither counted nor paid)
         self.jump_state = jumps.JumpState(z(n, dtype=torch.long), z(n), z(n, dtype=torch.bool), z(n, dtype=torch.bool))
         self.last_jump_ended = z(n, dtype=torch.bool)  #: a jump landed at the last step
+        #: jumps landed this episode, which is the landing count too: a landing is a jump's
+        #: touchdown (last_episode has it under both names, "jumps" and "landings")
         self.jump_count = z(n)
         self.apex_err_sum = z(n)
-        self.landings = z(n)
         self.landing_successes = z(n)
         self.touchdown_roll = z(n)
         self.touchdown_pitch = z(n)
@@ -296,7 +297,6 @@ class LunarPronkEnv(VecEnv):
         self.apex_err_sum = self.apex_err_sum + torch.where(touchdown, (apex - self.h_cmd).abs(), torch.zeros_like(apex))
         tol = self.cfg.landing.roll_pitch_tol_rad
         landing_ok = touchdown & (self.roll.abs() <= tol) & (self.pitch.abs() <= tol)
-        self.landings = self.landings + touchdown.float()
         self.landing_successes = self.landing_successes + landing_ok.float()
         self.touchdown_roll = torch.where(touchdown, self.roll, self.touchdown_roll)
         self.touchdown_pitch = torch.where(touchdown, self.pitch, self.touchdown_pitch)
@@ -383,7 +383,7 @@ class LunarPronkEnv(VecEnv):
         # a time-out survived: with rsl-rl's random initial episode lengths the first episodes
         # of a run are cut short, which must neither read as a fall nor demote a terrain level
         surv_s = torch.where(time_out, torch.full_like(ep_s, self.cfg.episode_length_s), ep_s)
-        landing_rate = self.landing_successes / self.landings.clamp(min=1.0)
+        landing_rate = self.landing_successes / self.jump_count.clamp(min=1.0)  # landings = jumps
         apex_err = self.apex_err_sum / self.jump_count.clamp(min=1.0)
         stats = {f"rew_{k}": v / ep_s.clamp(min=self.dt) for k, v in self.episode_sums.items()}
         stats.update({
@@ -391,12 +391,13 @@ class LunarPronkEnv(VecEnv):
             "landing_success": landing_rate, "peak_height_error_m": apex_err,
             "jumped": (self.jump_count > 0).float(),  # the share of episodes with a landed jump
         })
-        valid = {"landing_success": self.landings > 0, "peak_height_error_m": self.jump_count > 0}
-        self.last_episode = dict(stats, done=dones, landings=self.landings, landing_successes=self.landing_successes,
+        valid = {"landing_success": self.jump_count > 0, "peak_height_error_m": self.jump_count > 0}
+        # "landings": an alias of "jumps" (every jump ends in the touchdown that is its landing)
+        self.last_episode = dict(stats, done=dones, landings=self.jump_count, landing_successes=self.landing_successes,
                                  apex_err_sum=self.apex_err_sum)
         if self.curriculum is not None:
             stats["terrain_level"] = self.curriculum.levels.float()
-            ls = torch.where(self.landings > 0, landing_rate, torch.full_like(landing_rate, float("nan")))
+            ls = torch.where(self.jump_count > 0, landing_rate, torch.full_like(landing_rate, float("nan")))
             self.curriculum.update(dones, surv_s, self.cfg.episode_length_s, ls, self.jump_count)
         if self.episode_extras == "accumulate":
             for k, v in stats.items():
@@ -481,7 +482,7 @@ class LunarPronkEnv(VecEnv):
         self.last_actions = torch.where(m1, torch.zeros_like(self.last_actions), self.last_actions)
         self.disturb_steps = torch.where(mask, torch.zeros_like(self.disturb_steps), self.disturb_steps)
         self.disturb_force = torch.where(m1, torch.zeros_like(self.disturb_force), self.disturb_force)
-        for name in ("jump_count", "apex_err_sum", "landings", "landing_successes",
+        for name in ("jump_count", "apex_err_sum", "landing_successes",
                      "prev_w_takeoff", "prev_w_land", "touchdown_roll", "touchdown_pitch"):
             setattr(self, name, torch.where(mask, zero, getattr(self, name)))
         js = self.jump_state

@@ -10,7 +10,8 @@
   columns): a policy that stands survives every episode and must not read as one that pronks.
 
 A jump is a flight of the policy's (dhim/envs/jumps.py: >= min_air_steps policy steps with no
-foot down, rising above h_thr); a landing is a jump's touchdown, so landings = jumps.
+foot down, rising above h_thr); a landing is a jump's touchdown, so landings = jumps and the
+jump count is the one counter of both (the env's ``last_episode["landings"]`` is an alias).
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ class EpisodeMetrics:
     active: torch.Tensor = field(init=False)
     result: dict[str, torch.Tensor] = field(init=False)
 
-    KEYS = ("survival_s", "time_out", "jumps", "landings", "landing_successes", "apex_err_sum")
+    KEYS = ("survival_s", "time_out", "jumps", "landing_successes", "apex_err_sum")  # landings = jumps
 
     def __post_init__(self) -> None:
         n, dev = self.num_envs, self.device
@@ -71,9 +72,8 @@ class EpisodeMetrics:
         for i, name in enumerate(ESTIMATES):
             out[f"{name} MSE"] = float(self.sq_err[m, i].sum() / steps) if steps > 0 else float("nan")
         out["Survival (s)"] = float(r["survival_s"].mean()) if m.any() else float("nan")
-        landings = r["landings"].sum()
-        out["Landing SR (%)"] = float(100.0 * r["landing_successes"].sum() / landings) if landings > 0 else float("nan")
-        jumps = r["jumps"].sum()
+        jumps = r["jumps"].sum()  # = the landings
+        out["Landing SR (%)"] = float(100.0 * r["landing_successes"].sum() / jumps) if jumps > 0 else float("nan")
         out["Height Err. (m)"] = float(r["apex_err_sum"].sum() / jumps) if jumps > 0 else float("nan")
         out["episodes"] = int(m.sum())
         out["time-outs (%)"] = float(100.0 * r["time_out"].mean()) if m.any() else float("nan")

@@ -190,7 +190,6 @@ def run_grid(env_cfg, commands: list[tuple[float, float]], worlds_per_behaviour:
     alive = torch.ones(n, dtype=torch.bool, device=env.device)
     jumps = torch.zeros(n, device=env.device)
     apex_err = torch.zeros(n, device=env.device)
-    landings = torch.zeros(n, device=env.device)
     good = torch.zeros(n, device=env.device)
     survived = torch.zeros(n, device=env.device)
     steps = env.max_episode_length
@@ -205,7 +204,6 @@ def run_grid(env_cfg, commands: list[tuple[float, float]], worlds_per_behaviour:
             last = env.last_episode
             jumps = torch.where(ended, last["jumps"], jumps)
             apex_err = torch.where(ended, last["apex_err_sum"], apex_err)
-            landings = torch.where(ended, last["landings"], landings)
             good = torch.where(ended, last["landing_successes"], good)
             survived = torch.where(ended, last["survival_s"], survived)
             alive = alive & ~dones
@@ -227,7 +225,7 @@ def run_grid(env_cfg, commands: list[tuple[float, float]], worlds_per_behaviour:
             res.update({
                 "jumps": float(jumps[m].mean()),
                 "apex_err_m": float(apex_err[m].sum()) / j if j > 0 else float("nan"),
-                "landing_success": float(good[m].sum() / landings[m].sum()) if float(landings[m].sum()) > 0 else float("nan"),
+                "landing_success": float(good[m].sum() / jumps[m].sum()) if j > 0 else float("nan"),  # landings = jumps
                 "survived_s": float(survived[m].mean()),
             })
             out[c][b] = res

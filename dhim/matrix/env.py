@@ -111,7 +111,6 @@ class MatrixEnv(LunarPronkEnv):
         self.trial_survival_s = z(n)
         self.trial_reason = z(n, dtype=torch.long)
         self.trial_jumps = z(n)
-        self.trial_landings = z(n)
         self.trial_landing_successes = z(n)
         # cable statistics over the running part of each trial (lift f = 2 T, N)
         self.cable_settle_steps = int(round(0.5 / self.dt))  # skip the first 0.5 s (spawn drop)
@@ -208,7 +207,6 @@ class MatrixEnv(LunarPronkEnv):
         self.trial_survival_s = torch.where(ends, t, self.trial_survival_s)
         self.trial_reason = torch.where(ends, reason, self.trial_reason)
         self.trial_jumps = torch.where(running, self.jump_count, self.trial_jumps)
-        self.trial_landings = torch.where(running, self.landings, self.trial_landings)
         self.trial_landing_successes = torch.where(running, self.landing_successes, self.trial_landing_successes)
         self.trial_over = self.trial_over | dones
 
@@ -224,8 +222,8 @@ class MatrixEnv(LunarPronkEnv):
             "survival_s": torch.where(self.trial_over, self.trial_survival_s, self.episode_length_buf.float() * self.dt),
             "reason": torch.where(self.trial_over, self.trial_reason, torch.zeros_like(self.trial_reason)),
             "jumps": self.trial_jumps,
-            "landings": self.trial_landings,
-            "landing_success": self.trial_landing_successes / self.trial_landings.clamp(min=1.0),
+            "landings": self.trial_jumps,  # an alias: a landing is a jump's touchdown
+            "landing_success": self.trial_landing_successes / self.trial_jumps.clamp(min=1.0),
             "mean_belt_speed_mps": self.belt_speed_sum / steps_run.clamp(min=1.0),
             "avatar_distance_m": self.avatar_distance,
             "lift_mean_kg": mean / g,
