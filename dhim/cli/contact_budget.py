@@ -58,7 +58,7 @@ def run(scenario: str, worlds_per_col: int, seconds: float, seed: int, sim_overr
     env.reset()
     ctrl = None
     if scenario not in ("flail", "drop"):
-        ctrl = ScriptedController(env, ["pronk"] * n, extend_scale=1.0 if scenario == "pronk_high" else 0.6)
+        ctrl = ScriptedController(env, ["pronk"] * n, push=1.0 if scenario == "pronk_high" else 0.6)
         ctrl.reset(torch.ones(n, dtype=torch.bool))
     sim = env.sim
     # the env's fall contacts (trunk/thigh on the ground): termination.contact_classes

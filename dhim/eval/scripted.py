@@ -58,10 +58,11 @@ def _pose(offsets: tuple[float, float, float], legs: tuple[int, ...] = (0, 1, 2,
 
 class ScriptedController:
     """Actions (N, 12) for ``behaviour`` in each world: ``behaviours`` is a list of names, one
-    per world. ``extend_scale`` is the pronk's push-off strength p (0.6: a ~0.58 m apex, 1.0:
-    ~0.7 m; see PUSH_AT_575); None: from each world's h_cmd, corrected after every landing."""
+    per world. ``push`` is the pronk's push-off strength p, the same for every world: extension
+    max(p, 0.6), crouch min(1, p / 0.6) (0.6: a ~0.58 m apex, 1.0: ~0.7 m; see PUSH_AT_575);
+    None: p from each world's h_cmd, corrected after every landing."""
 
-    def __init__(self, env, behaviours: list[str], extend_scale: float | None = None, stand_s: float = 0.5,
+    def __init__(self, env, behaviours: list[str], push: float | None = None, stand_s: float = 0.5,
                  rear_scale: float = 1.6):
         bad = sorted(set(behaviours) - set(BEHAVIOURS))
         if bad:
@@ -76,9 +77,9 @@ class ScriptedController:
         #: the push-off pose at scale 1 (front legs; the rear ones rear_scale times as far)
         self.extend_unit = (_pose(_EXTEND, (0, 1)) + _pose(tuple(rear_scale * x for x in _EXTEND), (2, 3))).to(dev) * self.scale
         n = env.num_envs
-        self.follow_h_cmd = extend_scale is None
+        self.follow_h_cmd = push is None
         #: push-off strength p per world: extension scale max(p, 0.6), crouch depth min(1, p / 0.6)
-        self.extend_scale = push_for_h_cmd(env.h_cmd) if self.follow_h_cmd else torch.full((n,), float(extend_scale), device=dev)
+        self.push = push_for_h_cmd(env.h_cmd) if self.follow_h_cmd else torch.full((n,), float(push), device=dev)
         # rear: hind legs extended, front legs push then tuck
         self.rear_load = _pose(_CROUCH, (0, 1)).to(dev) * self.scale
         self.rear_push = _pose(tuple(0.5 * x for x in _EXTEND), (0, 1)).to(dev) * self.scale
@@ -105,15 +106,15 @@ class ScriptedController:
         env, n = self.env, self.env.num_envs
         if self.follow_h_cmd:  # a jump landed at the last step: correct the push-off by its apex error
             err = env.h_cmd - env.apex_h
-            self.extend_scale = torch.where(env.last_jump_ended, (self.extend_scale + PUSH_GAIN * err).clamp(0.3, 1.3),
-                                            self.extend_scale)
+            self.push = torch.where(env.last_jump_ended, (self.push + PUSH_GAIN * err).clamp(0.3, 1.3),
+                                            self.push)
         contact = env.foot_contact.any(-1)
         # pronk: a touchdown after >= 5 airborne steps restarts the crouch/extend cycle
         touchdown = contact & (self.airborne >= 5)
         self.airborne = torch.where(contact, torch.zeros_like(self.airborne), self.airborne + 1)
         self.since_touchdown = torch.where(touchdown, torch.zeros_like(self.since_touchdown), self.since_touchdown + 1)
         k = self.since_touchdown.unsqueeze(-1)
-        p = self.extend_scale.unsqueeze(-1)
+        p = self.push.unsqueeze(-1)
         extend = p.clamp(min=0.6) * self.extend_unit
         crouch = (p / 0.6).clamp(max=1.0) * self.crouch
         pronk = torch.where((k >= 0) & (k < self.crouch_steps), crouch,
@@ -155,7 +156,7 @@ GRID_VX_CMD_MPS = (0.0, 0.5)
 
 
 def run_behaviours(env_cfg, worlds_per_behaviour: int = 2, vx_cmd: float = 0.0, h_cmd: float = 0.575,
-                   seconds: float = 10.0, extend_scale: float | None = None, device: str = "cpu",
+                   seconds: float = 10.0, push: float | None = None, device: str = "cpu",
                    behaviours: tuple[str, ...] = BEHAVIOURS) -> dict[str, dict[str, float]]:
     """Run each behaviour in ``worlds_per_behaviour`` worlds for one episode of ``seconds``.
 
@@ -164,12 +165,12 @@ def run_behaviours(env_cfg, worlds_per_behaviour: int = 2, vx_cmd: float = 0.0, 
     A world that falls keeps what it earned until then: its return per second counts the whole
     episode time, its return per second alive only the time until the fall.
     """
-    grid = run_grid(env_cfg, [(vx_cmd, h_cmd)], worlds_per_behaviour, seconds, extend_scale, device, behaviours)
+    grid = run_grid(env_cfg, [(vx_cmd, h_cmd)], worlds_per_behaviour, seconds, push, device, behaviours)
     return grid[(vx_cmd, h_cmd)]
 
 
 def run_grid(env_cfg, commands: list[tuple[float, float]], worlds_per_behaviour: int = 2, seconds: float = 10.0,
-             extend_scale: float | None = None, device: str = "cpu", behaviours: tuple[str, ...] = BEHAVIOURS
+             push: float | None = None, device: str = "cpu", behaviours: tuple[str, ...] = BEHAVIOURS
              ) -> dict[tuple[float, float], dict[str, dict[str, float]]]:
     """``run_behaviours`` for every command (v_x^cmd, h_cmd) of ``commands`` at once, in one env
     (one world per command x behaviour x repeat): {command: {behaviour: results}}."""
@@ -182,7 +183,7 @@ def run_grid(env_cfg, commands: list[tuple[float, float]], worlds_per_behaviour:
     env.fixed_vx_cmd = torch.tensor([c[0] for c, _ in cells], device=env.device)
     env.fixed_h_cmd = torch.tensor([c[1] for c, _ in cells], device=env.device)
     env.reset()
-    ctrl = ScriptedController(env, names, extend_scale=extend_scale)
+    ctrl = ScriptedController(env, names, push=push)
     n = env.num_envs
     ctrl.reset(torch.ones(n, dtype=torch.bool, device=env.device))
     sums = {k: torch.zeros(n, device=env.device) for k in env.reward_names}
