@@ -76,8 +76,7 @@ from rsl_rl.utils import reduce_gradients_in_buckets, resolve_optimizer
 from tensordict import TensorDict
 
 from dhim.algo import ALGORITHM_ESTIMATOR_GONE
-from dhim.estimator import ESTIMATE_NAMES, DualHorizonEstimator, EstimatorCfg
-from dhim.estimator import losses as L
+from dhim.estimator import ESTIMATE_NAMES, DualHorizonEstimator, EstimatorCfg, future_index, future_mask
 from dhim.utils.config import ConfigError, to_dict
 from dhim.utils.profile import NULL_TIMER
 
@@ -315,7 +314,7 @@ class DHPPO(PPO):
             "frames": obs[cfg.future_obs_group].flatten(0, 1),
         }
         for branch in cfg.branches:
-            out[f"valid_{branch}"] = L.future_mask(st.dones, cfg.delta(branch)).flatten()
+            out[f"valid_{branch}"] = future_mask(st.dones, cfg.delta(branch)).flatten()
         return out
 
     def update_estimator(self, data: dict | None = None) -> dict[str, float]:
@@ -359,7 +358,7 @@ class DHPPO(PPO):
                 idx = perm[i * mini_batch_size : (i + 1) * mini_batch_size]
                 futures = {}
                 for branch in cfg.branches:
-                    fut = L.future_index(idx, cfg.delta(branch), num_envs).clamp_(max=batch_size - 1)
+                    fut = future_index(idx, cfg.delta(branch), num_envs).clamp_(max=batch_size - 1)
                     futures[branch] = (data["frames"][fut], data[f"valid_{branch}"][idx])
                 out = est.losses(data["short"][idx], data["long"][idx], data["target"][idx], futures)
                 self.estimator_optimizer.zero_grad(set_to_none=True)

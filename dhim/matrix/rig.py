@@ -2,9 +2,10 @@
 the digital twin (avatar on the virtual terrain -> tilt and treadmill commands).
 
 Everything is torch on the simulator's device over all worlds at once; nothing reads the
-host. Call order per policy step: ``twin.command(...)`` (targets from the avatar's state) ->
-``rig.apply()`` (tilt and belt written into the mocap pose / joint state) -> ``sim.step`` ->
-``twin.advance(...)`` (the avatar moves by the robot's motion over the belt).
+host. Call order per policy step: ``DigitalTwin.tilt_target()`` / ``belt_command(...)``
+(targets from the avatar's state) -> ``MatrixRig.slew_tilt(...)`` / ``belt_speed`` /
+``apply_belt()`` (tilt and belt written into the mocap pose / joint state) -> ``sim.step`` ->
+``DigitalTwin.advance(...)`` (the avatar moves by the robot's motion over the belt).
 """
 
 from __future__ import annotations
@@ -16,33 +17,43 @@ import torch
 import warp as wp
 
 from dhim.envs.math_utils import quat_rotate, quat_rotate_inverse
-from dhim.matrix import scene as S
-from dhim.matrix import twin as T
+from dhim.matrix import twin
 from dhim.matrix.config import MatrixCfg
+from dhim.matrix.scene import (
+    BELT_JOINT,
+    CABLE,
+    CABLE_FORCE_SENSOR,
+    CABLE_LENGTH_SENSOR,
+    CW_BODY,
+    CW_JOINT,
+    HARNESS_SITE,
+    PLATFORM_BODY,
+    MatrixScene,
+)
 from dhim.sim.simulator import Simulator
 
 
 class MatrixRig:
     """The testbed's actuators and sensors in a simulator built with ``scene.spec_hook``."""
 
-    def __init__(self, scene: S.MatrixScene, sim: Simulator):
+    def __init__(self, scene: MatrixScene, sim: Simulator):
         self.scene, self.sim, self.cfg = scene, sim, scene.cfg
         m = sim.mjm
         oid = lambda t, n: mujoco.mj_name2id(m, t, n)  # noqa: E731
-        pb = oid(mujoco.mjtObj.mjOBJ_BODY, S.PLATFORM_BODY)
+        pb = oid(mujoco.mjtObj.mjOBJ_BODY, PLATFORM_BODY)
         if pb < 0:
             raise ValueError("this simulator has no MATRIX scene: build it with spec_hook=MatrixScene(...).spec_hook")
         self.platform_body = pb
         self.platform_mocap = int(m.body_mocapid[pb])
-        bj = oid(mujoco.mjtObj.mjOBJ_JOINT, S.BELT_JOINT)
-        cj = oid(mujoco.mjtObj.mjOBJ_JOINT, S.CW_JOINT)
+        bj = oid(mujoco.mjtObj.mjOBJ_JOINT, BELT_JOINT)
+        cj = oid(mujoco.mjtObj.mjOBJ_JOINT, CW_JOINT)
         self.belt_q, self.belt_v = int(m.jnt_qposadr[bj]), int(m.jnt_dofadr[bj])
         self.cw_q, self.cw_v = int(m.jnt_qposadr[cj]), int(m.jnt_dofadr[cj])
-        self.cw_body = oid(mujoco.mjtObj.mjOBJ_BODY, S.CW_BODY)
-        self.harness_site = oid(mujoco.mjtObj.mjOBJ_SITE, S.HARNESS_SITE)
-        self.cable = oid(mujoco.mjtObj.mjOBJ_TENDON, S.CABLE)
-        self.force_adr = int(m.sensor_adr[oid(mujoco.mjtObj.mjOBJ_SENSOR, S.CABLE_FORCE_SENSOR)])
-        self.length_adr = int(m.sensor_adr[oid(mujoco.mjtObj.mjOBJ_SENSOR, S.CABLE_LENGTH_SENSOR)])
+        self.cw_body = oid(mujoco.mjtObj.mjOBJ_BODY, CW_BODY)
+        self.harness_site = oid(mujoco.mjtObj.mjOBJ_SITE, HARNESS_SITE)
+        self.cable = oid(mujoco.mjtObj.mjOBJ_TENDON, CABLE)
+        self.force_adr = int(m.sensor_adr[oid(mujoco.mjtObj.mjOBJ_SENSOR, CABLE_FORCE_SENSOR)])
+        self.length_adr = int(m.sensor_adr[oid(mujoco.mjtObj.mjOBJ_SENSOR, CABLE_LENGTH_SENSOR)])
         self.belt_geom = sim.terrain_geom
         d = sim.d
         self.mocap_quat = wp.to_torch(d.mocap_quat)  # (n, nmocap, 4) w, x, y, z
@@ -70,11 +81,11 @@ class MatrixRig:
     def slew_tilt(self, phi_target: torch.Tensor, theta_target: torch.Tensor, dt: float) -> None:
         """Move toward the commanded tilt at the platform's slew rate (max_rate_dps) for ``dt``."""
         target = torch.stack([phi_target, theta_target], -1).clamp(-self.max_tilt, self.max_tilt)
-        self.tilt = T.rate_limit(self.tilt, target, self.max_rate * dt)
+        self.tilt = twin.rate_limit(self.tilt, target, self.max_rate * dt)
         self._write_tilt()
 
     def _write_tilt(self) -> None:
-        self.mocap_quat[:, self.platform_mocap] = T.platform_quat(self.tilt[:, 0], self.tilt[:, 1])
+        self.mocap_quat[:, self.platform_mocap] = twin.platform_quat(self.tilt[:, 0], self.tilt[:, 1])
 
     def set_belt_speed(self, v: torch.Tensor, mask: torch.Tensor | None = None) -> None:
         """Belt surface speed ``v`` [m/s] (the belt runs backwards, -x of the platform, so that a
@@ -165,8 +176,8 @@ class DigitalTwin:
     def __init__(self, cfg: MatrixCfg, terrain, nworld: int, device: str):
         self.cfg, self.terrain, self.n, self.device = cfg, terrain, nworld, device
         tw = cfg.twin
-        self.offsets = T.ray_offsets(tw.ray_dx_m, tw.ray_dy_m, device=device)
-        self.fit = T.plane_fit_matrix(self.offsets)
+        self.offsets = twin.ray_offsets(tw.ray_dx_m, tw.ray_dy_m, device=device)
+        self.fit = twin.plane_fit_matrix(self.offsets)
         z = lambda *s: torch.zeros(*s, device=device)  # noqa: E731
         self.xy = z(nworld, 2)
         self.yaw = z(nworld)
@@ -191,7 +202,7 @@ class DigitalTwin:
         return self.terrain.height_at(pts, self.scene)
 
     def tilt_target(self) -> tuple[torch.Tensor, torch.Tensor]:
-        phi, theta, n = T.tilt_command(self.height_fn, self.xy, self.yaw, self.offsets, self.fit)
+        phi, theta, n = twin.tilt_command(self.height_fn, self.xy, self.yaw, self.offsets, self.fit)
         self.normal = n
         return phi, theta
 
