@@ -46,14 +46,17 @@ def _drop(node: dict, dotted: str) -> None:
 
 def schema_nodes() -> dict[str, dict]:
     """name -> the defaults of a config group, from its dataclass (a plain nested dict):
-    ``task`` (EnvCfg less NOT_IN_TASK), ``terrain``, ``reward``, ``reward_coefficients`` (RewardCfg
-    less ``scales``: for a variant that names its own terms, since Hydra merges dicts and could
-    not take a default term out), ``sim2real``, ``estimator``."""
+    ``task`` (EnvCfg less NOT_IN_TASK), ``terrain``, ``terrain_scene`` (TerrainCfg less
+    ``proportions``: for a scene preset that names its own terrain types), ``reward``,
+    ``reward_coefficients`` (RewardCfg less ``scales``: for a variant that names its own terms),
+    ``sim2real``, ``estimator``. (Hydra merges dicts, so a preset on the full node could not take a
+    default type or term out: the two reduced nodes leave the dict to the preset.)"""
     from dhim.estimator.config import EstimatorCfg
 
     task = {k: v for k, v in to_dict(EnvCfg()).items() if k not in NOT_IN_TASK}
     nodes = {"task": task, "terrain": to_dict(TerrainCfg()), "reward": to_dict(RewardCfg()),
              "sim2real": to_dict(Sim2RealCfg()), "estimator": to_dict(EstimatorCfg())}
+    nodes["terrain_scene"] = {k: v for k, v in nodes["terrain"].items() if k != "proportions"}
     nodes["reward_coefficients"] = {k: v for k, v in nodes["reward"].items() if k != "scales"}
     for group, paths in NOT_CONFIG.items():
         for dotted in paths:

@@ -73,6 +73,26 @@ def test_every_schema_key_takes_a_plain_override(group):
     assert OmegaConf.select(compose(["device=cpu", f"{over[0]}={over[1]}"]), over[0]) == over[1]
 
 
+@pytest.mark.parametrize("preset", ["plane", "mare_plains", "uneven_ground", "hilly", "crater"])
+def test_a_terrain_preset_takes_a_plain_override_of_any_schema_key(preset):
+    """The scene presets compose on the terrain schema too (schema/terrain_scene: less the
+    proportions, which each scene names in full), so ``terrain=<scene> terrain.<key>=v`` needs no +."""
+    from dhim.config import group_options
+
+    assert preset in group_options("terrain")
+    cfg = compose(["device=cpu", f"terrain={preset}"])
+    for key, _ in _leaves(schema_nodes()["terrain"]):
+        assert OmegaConf.select(cfg, f"terrain.{key}", default="<absent>") != "<absent>", (preset, key)
+    over = compose(["device=cpu", f"terrain={preset}", "terrain.crater_rim_falloff_m=0.4", "terrain.seed=3",
+                    "terrain.curriculum.promote_min_jumps=9"])
+    t = build_env_cfg(over, num_envs=1).terrain
+    assert (t.crater_rim_falloff_m, t.seed, t.curriculum.promote_min_jumps) == (0.4, 3, 9)
+    # a scene keeps its own types only (the schema's nine shares are not merged into its dict)
+    assert t.proportions == terrain_preset(preset).proportions
+    if preset == "mare_plains":
+        assert t.proportions == {"flat": 0.25, "perlin_flat": 0.75}
+
+
 def test_the_paper_reward_takes_the_coefficient_overrides_and_keeps_its_own_terms():
     env = build_env_cfg(compose(["device=cpu", "reward=paper", "reward.k_v=2.0"]), num_envs=1)
     assert env.reward.k_v == 2.0 and env.reward.w_f == 1.0 and env.spawn.air_fraction == 0.0

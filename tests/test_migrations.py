@@ -17,6 +17,8 @@ import torch
 from dhim import checkpoint
 from dhim.config import build_env_cfg, build_runner_cfg, compose
 from dhim.terrain.config import LEGACY_PROPORTIONS_ORDER as C_LEGACY
+from dhim.terrain.config import TerrainCfg
+from dhim.utils.config import from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 #: the old-layout checkpoint the outputs below were recorded with (checkpoints/lunar_pronk_dual.pt
@@ -110,9 +112,14 @@ def test_proportions_migration_gives_todays_preset(preset):
     old["terrain"] = copy.deepcopy(OLD_LISTS[preset])  # the preset as the old yaml had it
     # the curriculum's rules changed since (promote_min_jumps: a jump-free episode no longer climbs),
     # which this migration does not touch
-    if "curriculum" in today["terrain"]:
+    if "curriculum" in old["terrain"]:
         old["terrain"]["curriculum"] = copy.deepcopy(today["terrain"]["curriculum"])
-    assert _idempotent(checkpoint.migrate_terrain_proportions_by_name, old) == today
+    migrated = _idempotent(checkpoint.migrate_terrain_proportions_by_name, old)
+    # the scene presets list only their differences, as they always did; today they compose on the
+    # terrain schema, so today's run config holds every key: the same TerrainCfg either way
+    assert {**migrated, "terrain": None} == {**today, "terrain": None}
+    assert from_dict(TerrainCfg, migrated["terrain"]) == from_dict(TerrainCfg, today["terrain"])
+    assert migrated["terrain"] == {k: today["terrain"][k] for k in migrated["terrain"]}
 
 
 def test_proportions_migration_reads_the_frozen_old_order_and_refuses_a_wrong_length():
