@@ -19,7 +19,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from dhim.envs.config import EnvCfg, RewardCfg, Sim2RealCfg
+from dhim.envs.config import EnvCfg, RewardCfg, Sim2RealCfg, gravity_dr_range
 from dhim.paths import CONFIG_DIR  # noqa: F401  (re-exported: dhim.config.CONFIG_DIR)
 from dhim.terrain.config import TerrainCfg
 from dhim.utils.config import ConfigError, from_dict, to_dict
@@ -35,13 +35,20 @@ NOT_IN_TASK = ("num_envs", "seed", "terrain", "reward", "sim2real")
 #: fields that are not config keys: derived where they are used (the env allocates per-world
 #: friction when task.domain_rand.friction_enabled)
 NOT_CONFIG = {"task": ("sim.randomize_friction",)}
+#: defaults derived from another key of the composed config: an interpolation in the schema node
+#: (group -> {key: interpolation}), resolved with the config, so that overriding the key they
+#: come from moves them too and an explicit value still wins. The gravity-DR range is the task's
+#: gravity +- the MATRIX cable's fluctuation (dhim.envs.config.gravity_dr_range: [0.68, 2.56] at
+#: the Moon's 1.62, exactly the dataclass default): task.sim.gravity_mps2=3.0 gives [2.06, 3.94].
+DERIVED = {"sim2real": {"gravity.range_mps2": "${dhim.gravity_dr_range:${task.sim.gravity_mps2}}"}}
 
 
-def _drop(node: dict, dotted: str) -> None:
+def _parent(node: dict, dotted: str) -> tuple[dict, str]:
+    """(the dict that holds key ``dotted`` of ``node``, the key's last part)."""
     *parents, leaf = dotted.split(".")
     for k in parents:
         node = node[k]
-    del node[leaf]
+    return node, leaf
 
 
 def schema_nodes() -> dict[str, dict]:
@@ -60,8 +67,18 @@ def schema_nodes() -> dict[str, dict]:
     nodes["reward_coefficients"] = {k: v for k, v in nodes["reward"].items() if k != "scales"}
     for group, paths in NOT_CONFIG.items():
         for dotted in paths:
-            _drop(nodes[group], dotted)
+            parent, leaf = _parent(nodes[group], dotted)
+            del parent[leaf]
+    for group, derived in DERIVED.items():
+        for dotted, interpolation in derived.items():
+            parent, leaf = _parent(nodes[group], dotted)
+            parent[leaf] = interpolation
     return nodes
+
+
+def register_resolvers() -> None:
+    """The OmegaConf resolvers DERIVED's interpolations call (done at import, with the schemas)."""
+    OmegaConf.register_new_resolver("dhim.gravity_dr_range", lambda g: gravity_dr_range(float(g)), replace=True)
 
 
 def register_schemas() -> None:
@@ -74,6 +91,7 @@ def register_schemas() -> None:
         cs.store(group="schema", name=name, node=node, provider="dhim")
 
 
+register_resolvers()
 register_schemas()
 
 
@@ -95,15 +113,17 @@ def group_options(group: str) -> list[str]:
     return sorted(p.stem for p in (CONFIG_DIR / group).glob("*.yaml"))
 
 
-def load_preset(group: str, name: str) -> dict:
+def load_preset(group: str, name: str, overrides: list[str] | None = None) -> dict:
     """Option ``name`` of config group ``group`` (configs/<group>/<name>.yaml) as training
-    composes it: its defaults list applied, interpolations resolved against the default config;
-    a plain dict. The one loader of presets for every script (evaluate, play, MATRIX,
-    sim2sim, render_terrain). An unknown option raises ConfigError naming it and the options."""
+    composes it: its defaults list applied, interpolations resolved against the default config
+    with ``overrides`` (e.g. the checkpoint's ``task.sim.gravity_mps2=...``, which the sim2real
+    presets' gravity-DR range follows: DERIVED); a plain dict. The one loader of presets for every
+    script (evaluate, play, MATRIX, sim2sim, render_terrain). An unknown option raises
+    ConfigError naming it and the options."""
     options = group_options(group)
     if name not in options:
         raise ConfigError(f"unknown {group} preset {name!r} (options: {', '.join(options)})")
-    return OmegaConf.to_container(compose([f"{group}={name}"])[group], resolve=True)
+    return OmegaConf.to_container(compose([f"{group}={name}", *(overrides or [])])[group], resolve=True)
 
 
 def terrain_preset(name: str) -> TerrainCfg:

@@ -145,9 +145,9 @@ def load_policy(path: str, device: str = "auto", num_envs: int = 1, terrain: str
     env_cfg: EnvCfg = build_env_cfg(cfg, num_envs=int(num_envs))
     if terrain is not None:
         env_cfg = dataclasses.replace(env_cfg, terrain=terrain_preset(terrain))
-    if sim2real is not None:
-        env_cfg = dataclasses.replace(env_cfg, sim2real=from_dict(Sim2RealCfg, load_preset("sim2real", sim2real),
-                                                                  f"sim2real[{sim2real}]"))
+    if sim2real is not None:  # its gravity-DR range around the checkpoint's gravity (dhim.config.DERIVED)
+        preset = load_preset("sim2real", sim2real, [f"task.sim.gravity_mps2={env_cfg.sim.gravity_mps2!r}"])
+        env_cfg = dataclasses.replace(env_cfg, sim2real=from_dict(Sim2RealCfg, preset, f"sim2real[{sim2real}]"))
     if not as_trained:  # evaluation and replay start every episode on the ground (training may start some in the air)
         env_cfg = dataclasses.replace(env_cfg, spawn=dataclasses.replace(env_cfg.spawn, air_fraction=0.0))
     if env_cfg_edit is not None:

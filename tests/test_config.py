@@ -138,6 +138,40 @@ def test_derived_values_are_derived_from_one_declaration():
     assert not [p for p in (ROOT / "configs").rglob("*.yaml") if "0.68" in p.read_text() or "11.8" in p.read_text()]
 
 
+@pytest.mark.parametrize("preset", ["dr_pd", "dr", "pd", "none"])
+def test_the_gravity_dr_range_follows_the_tasks_gravity(preset):
+    """sim2real.gravity.range_mps2 is derived from task.sim.gravity_mps2 (dhim.config.DERIVED):
+    exactly the trained [0.68, 2.56] at the Moon's gravity, centred on an overridden one, and an
+    explicit range still wins."""
+    from dhim.envs.config import GravityDRCfg, gravity_dr_range
+
+    default = compose(["device=cpu", f"sim2real={preset}"])
+    assert OmegaConf.to_container(default, resolve=True)["sim2real"]["gravity"]["range_mps2"] == [0.68, 2.56]
+    assert build_env_cfg(default, num_envs=1).sim2real.gravity.range_mps2 == GravityDRCfg().range_mps2
+    moved = build_env_cfg(compose(["device=cpu", f"sim2real={preset}", "task.sim.gravity_mps2=3.0"]), num_envs=1)
+    assert moved.sim.gravity_mps2 == 3.0 and moved.sim2real.gravity.range_mps2 == gravity_dr_range(3.0) == [2.06, 3.94]
+    assert load_preset("sim2real", preset, ["task.sim.gravity_mps2=3.0"])["gravity"]["range_mps2"] == [2.06, 3.94]
+    given = compose(["device=cpu", f"sim2real={preset}", "task.sim.gravity_mps2=3.0", "sim2real.gravity.range_mps2=[1.0,2.0]"])
+    assert build_env_cfg(given, num_envs=1).sim2real.gravity.range_mps2 == [1.0, 2.0]
+
+
+def test_an_evaluation_sim2real_preset_takes_the_checkpoints_gravity():
+    """load_policy(sim2real=...) builds the preset's range around the checkpoint's gravity, not the Moon's."""
+    from dhim.inference import load_policy
+
+    class Built(Exception):
+        pass
+
+    def stop(env_cfg):  # before any simulator is built
+        raise Built(env_cfg)
+
+    with pytest.raises(Built) as e:
+        load_policy(str(ROOT / "tests" / "data" / "smoke_checkpoint_a4aded8.pt"), device="cpu", sim2real="dr",
+                    overrides=["task.sim.gravity_mps2=3.0"], env_cfg_edit=stop)
+    env_cfg = e.value.args[0]
+    assert env_cfg.sim.gravity_mps2 == 3.0 and env_cfg.sim2real.gravity.range_mps2 == [2.06, 3.94]
+
+
 def test_a_matrix_yaml_holds_only_its_differences(tmp_path):
     from dhim.matrix.config import MatrixCfg, load_matrix_cfg
 

@@ -223,8 +223,10 @@ def cable_fluctuation_mps2() -> float:
 
 def gravity_dr_range(g_mps2: float = G_MOON_MPS2) -> list[float]:
     """The gravity-DR range [m/s^2]: g +- the cable fluctuation, to the cm/s^2 (1.62 +- 0.94 =
-    [0.68, 2.56]). The default of ``GravityDRCfg.range_mps2``: an override of the task's gravity
-    (task.sim.gravity_mps2) should set the range too (sim2real.gravity.range_mps2)."""
+    [0.68, 2.56]). The default of ``GravityDRCfg.range_mps2`` at the Moon's gravity; the composed
+    config derives it from the task's (task.sim.gravity_mps2: dhim.config.DERIVED), so overriding
+    that moves the range, unless sim2real.gravity.range_mps2 is given too. (An EnvCfg built in code
+    with another SimCfg.gravity_mps2 sets it itself.)"""
     dg = cable_fluctuation_mps2()
     return [round(g_mps2 - dg, 2), round(g_mps2 + dg, 2)]
 
