@@ -140,6 +140,71 @@ def test_training_refuses_a_heightfield_without_the_fix(tmp_path, monkeypatch):
     assert mjw_fixes.require(False, has_heightfield=False, status=_refused()).state == "refused"  # a plane
 
 
+def test_the_evaluation_warning_names_the_state_and_only_on_a_heightfield():
+    for st in (_refused(), mjw_fixes.FixStatus("disabled", "DHIM_MJW_HFIELD_FIX=0: mujoco-warp left as it is", "9.9.9")):
+        line = mjw_fixes.unfixed_warning(True, status=st)
+        assert "\n" not in line and st.describe() in line and "cannot be trusted" in line, line
+    assert mjw_fixes.unfixed_warning(False, status=_refused()) is None  # a plane: no heightfield contacts
+    assert mjw_fixes.unfixed_warning(True, status=simulator_module.MJW_HFIELD_FIX_STATUS) is None  # applied
+
+
+@pytest.mark.parametrize("kind", ["random", "plane"])
+def test_evaluate_says_once_on_stderr_when_the_fix_is_off_and_goes_on(kind, tmp_path, monkeypatch, capsys):
+    """Two checkpoints, one warning line (before any simulation), then the evaluation as usual."""
+    import dhim.eval.evaluate as ev
+    from dhim.cli.evaluate import main
+
+    monkeypatch.setattr(mjw_fixes, "STATUS", _refused())
+    monkeypatch.setattr(ev, "plan_evaluation", lambda c, spec: ev.EvalPlan(
+        types=["flat"] if kind != "plane" else ["plane"], num_rows=4 if kind != "plane" else None, num_envs=1))
+    ran = []
+
+    def evaluate_checkpoint(c, spec):
+        ran.append(c)
+        return {"variant": "dual", "path": c, "episodes": 1}
+
+    monkeypatch.setattr(ev, "evaluate_checkpoint", evaluate_checkpoint)
+    monkeypatch.setattr(ev, "write_tables", lambda results, out: "| table |")
+    cks = [tmp_path / "a.pt", tmp_path / "b.pt"]
+    for c in cks:
+        c.write_bytes(b"")
+    assert main(["--checkpoint", *map(str, cks), "--device", "cpu"]) == 0
+    out = capsys.readouterr()
+    warned = [ln for ln in out.err.splitlines() if "WARNING" in ln]
+    assert len(ran) == 2 and "| table |" in out.out
+    if kind == "plane":
+        assert warned == []
+    else:
+        assert len(warned) == 1 and _refused().describe() in warned[0] and "cannot be trusted" in warned[0]
+        assert "WARNING" not in out.out
+
+
+@pytest.mark.parametrize("kind", ["random", "plane"])
+def test_play_says_on_stderr_when_the_fix_is_off(kind, tmp_path, monkeypatch, capsys):
+    import types
+
+    import dhim.inference
+    from dhim.cli.play import main
+
+    class Replayed(Exception):  # the replay started: the warning, if any, came before it
+        pass
+
+    class Commands:
+        @property
+        def h_cmd_range_m(self):
+            raise Replayed
+
+    env = types.SimpleNamespace(cfg=types.SimpleNamespace(terrain=types.SimpleNamespace(kind=kind), commands=Commands()))
+    monkeypatch.setattr(mjw_fixes, "STATUS", _refused())
+    monkeypatch.setattr(dhim.inference, "load_policy", lambda *a, **k: types.SimpleNamespace(env=env))
+    ck = tmp_path / "a.pt"
+    ck.write_bytes(b"")
+    with pytest.raises(Replayed):
+        main(["--checkpoint", str(ck), "--no-video", "--out", str(tmp_path / "out")])
+    warned = [ln for ln in capsys.readouterr().err.splitlines() if "WARNING" in ln]
+    assert warned == ([] if kind == "plane" else [mjw_fixes.unfixed_warning(True, _refused())])
+
+
 def test_whether_the_fix_was_on_is_in_the_checkpoint_config_yaml_and_tensorboard(tmp_path, monkeypatch):
     """A run with the fix refused and the opt-out given records "refused" everywhere (a plane, so
     it trains in seconds; what is recorded is the process's state, whatever the terrain)."""

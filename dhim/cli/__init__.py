@@ -23,3 +23,15 @@ def check_checkpoints(parser, checkpoints: list[str], labels: list[str] | None) 
     for c in checkpoints:
         if not Path(c).exists():
             parser.error(f"checkpoint not found: {c}")
+
+
+def warn_if_unfixed_hfield(has_heightfield: bool) -> None:
+    """Say on stderr, in one line, when mujoco-warp's heightfield fix is not in place and a
+    heightfield is simulated (dhim.sim.mjw_fixes.unfixed_warning): evaluate and play go on."""
+    import sys
+
+    from dhim.sim import mjw_fixes
+
+    line = mjw_fixes.unfixed_warning(has_heightfield)
+    if line is not None:
+        print(line, file=sys.stderr, flush=True)

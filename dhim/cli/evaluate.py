@@ -20,7 +20,7 @@ import argparse
 import time
 from pathlib import Path
 
-from dhim.cli import check_checkpoints
+from dhim.cli import check_checkpoints, warn_if_unfixed_hfield
 
 #: defaults of the Table I run; the parser's defaults are None so that --matrix can tell
 #: which flags the user gave
@@ -106,11 +106,13 @@ def main(argv: list[str] | None = None) -> int:
                     levels=tuple(args.levels) if args.levels is not None else None, h_cmd_m=args.h_cmd,
                     terrain=args.terrain, sim2real=None if opt["sim2real"] == "trained" else opt["sim2real"],
                     seed=opt["seed"], device=opt["device"], episode_length_s=args.episode_length_s)
+    plans = []
     for c in args.checkpoint:  # every check, for every checkpoint, before any simulation
         try:
-            plan_evaluation(c, spec)
+            plans.append(plan_evaluation(c, spec))
         except (ValueError, FileNotFoundError) as e:
             p.error(str(e))
+    warn_if_unfixed_hfield(any(plan.num_rows is not None for plan in plans))  # num_rows None: a plane
     results = []
     for i, c in enumerate(args.checkpoint):
         t0 = time.time()

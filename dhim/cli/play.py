@@ -35,6 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     if not Path(args.checkpoint).exists():
         p.error(f"checkpoint not found: {args.checkpoint}")
 
+    from dhim.cli import warn_if_unfixed_hfield
     from dhim.eval.render import choose_gl_backend
 
     gl = None if args.no_video else choose_gl_backend()  # before mujoco is imported
@@ -51,6 +52,7 @@ def main(argv: list[str] | None = None) -> int:
     pol = load_policy(args.checkpoint, device=args.device, num_envs=args.num_envs, terrain=args.terrain,
                       sim2real=None if args.sim2real == "trained" else args.sim2real)
     env = pol.env
+    warn_if_unfixed_hfield(env.cfg.terrain.kind != "plane")
     h_cmd = args.h_cmd if args.h_cmd is not None else eval_h_cmd(env.cfg.commands.h_cmd_range_m)
     env.fixed_vx_cmd = torch.full((env.num_envs,), args.speed, device=env.device)
     env.fixed_h_cmd = torch.full((env.num_envs,), h_cmd, device=env.device)

@@ -32,7 +32,8 @@ source for source, those of a mujoco-warp release it was checked on (``KNOWN_SOU
 4.1.0, whose ``_epa_witness`` differs by an unrelated coplanar-face fallback); otherwise, or if
 the sources cannot be read, it is not applied and a warning says why — never an exception at
 import. ``STATUS`` records what happened; training refuses to start with a heightfield unless the
-fix is in place or the user opted out (``require()``, docs/simulator.md).
+fix is in place or the user opted out (``require()``, docs/simulator.md); evaluation and replay
+say so in one line on stderr and go on (``unfixed_warning()``).
 
 Not fixed here (found with it): the same two callers take a capsule's deepest point as its
 support point along the *position* ``x`` in the heightfield frame, not along -z, i.e. the end
@@ -57,6 +58,8 @@ from mujoco_warp._src import collision_gjk as _gjk
 #: the environment variable that leaves mujoco-warp as it is ("0"): comparisons, or an explicit
 #: opt-out when training with a mujoco-warp whose sources the gate does not know
 ENV_VAR = "DHIM_MJW_HFIELD_FIX"
+#: what running on a heightfield without the fix risks (training's warning, evaluation's and replay's)
+UNFIXED_CONSEQUENCE = "worlds far from the terrain's centre may get metres of fake penetration and blow up"
 #: the function rebound
 FUNCTION = "_tri_affine_coord"
 #: the functions of collision_gjk that call it (4 call sites: _epa_witness has two)
@@ -246,9 +249,9 @@ def require(allow_unfixed: bool, has_heightfield: bool = True, status: FixStatus
         return st
     if st.state == "disabled" or allow_unfixed:
         warnings.warn(f"training on a heightfield WITHOUT dhim's mujoco-warp fix ({st.describe()}; opted out by "
-                      f"{'DHIM_MJW_HFIELD_FIX=0' if st.state == 'disabled' else 'allow_unfixed_hfield=true'}): worlds "
-                      "far from the terrain's centre may get metres of fake penetration and blow up. Recorded in "
-                      "the checkpoint, config.yaml and TensorBoard (Sim/mjw_hfield_fix).", RuntimeWarning, stacklevel=2)
+                      f"{'DHIM_MJW_HFIELD_FIX=0' if st.state == 'disabled' else 'allow_unfixed_hfield=true'}): "
+                      f"{UNFIXED_CONSEQUENCE}. Recorded in the checkpoint, config.yaml and TensorBoard "
+                      "(Sim/mjw_hfield_fix).", RuntimeWarning, stacklevel=2)
         return st
     raise UnfixedHeightfield(
         f"refusing to train on a heightfield: {st.describe()}.\n"
@@ -258,3 +261,16 @@ def require(allow_unfixed: bool, has_heightfield: bool = True, status: FixStatus
         "pip install 'mujoco-warp>=4.0,<4.2'); or, if this release fixed the bug (check with "
         f"{ENV_VAR}=0 python -m pytest tests/test_hfield_witness.py), opt out with allow_unfixed_hfield=true "
         f"(or {ENV_VAR}=0); or train on terrain=plane.")
+
+
+def unfixed_warning(has_heightfield: bool = True, status: FixStatus | None = None) -> str | None:
+    """The one line evaluation and replay (dhim-evaluate, dhim-play) print on stderr when they
+    simulate a heightfield without the fix: its state (``FixStatus.describe``, as training reports
+    it) and why their numbers cannot be trusted. None when the fix is in place or there is no
+    heightfield. They do not refuse (unlike training, ``require``): one may evaluate unfixed on
+    purpose, e.g. to compare, or with a mujoco-warp that fixed the bug."""
+    st = status or STATUS or ensure()
+    if st.applied or not has_heightfield:
+        return None
+    return (f"[dhim] WARNING: {st.describe()}. On a heightfield {UNFIXED_CONSEQUENCE}: falls, survival and "
+            "landing numbers of this run cannot be trusted (dhim/sim/mjw_fixes.py)")
