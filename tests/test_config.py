@@ -73,6 +73,26 @@ def test_every_schema_key_takes_a_plain_override(group):
     assert OmegaConf.select(compose(["device=cpu", f"{over[0]}={over[1]}"]), over[0]) == over[1]
 
 
+@pytest.mark.parametrize("preset", ["plane", "mare_plains", "uneven_ground", "hilly", "crater"])
+def test_a_terrain_preset_takes_a_plain_override_of_any_schema_key(preset):
+    """The scene presets compose on the terrain schema too (schema/terrain_scene: less the
+    proportions, which each scene names in full), so ``terrain=<scene> terrain.<key>=v`` needs no +."""
+    from dhim.config import group_options
+
+    assert preset in group_options("terrain")
+    cfg = compose(["device=cpu", f"terrain={preset}"])
+    for key, _ in _leaves(schema_nodes()["terrain"]):
+        assert OmegaConf.select(cfg, f"terrain.{key}", default="<absent>") != "<absent>", (preset, key)
+    over = compose(["device=cpu", f"terrain={preset}", "terrain.crater_rim_falloff_m=0.4", "terrain.seed=3",
+                    "terrain.curriculum.promote_min_jumps=9"])
+    t = build_env_cfg(over, num_envs=1).terrain
+    assert (t.crater_rim_falloff_m, t.seed, t.curriculum.promote_min_jumps) == (0.4, 3, 9)
+    # a scene keeps its own types only (the schema's nine shares are not merged into its dict)
+    assert t.proportions == terrain_preset(preset).proportions
+    if preset == "mare_plains":
+        assert t.proportions == {"flat": 0.25, "perlin_flat": 0.75}
+
+
 def test_the_paper_reward_takes_the_coefficient_overrides_and_keeps_its_own_terms():
     env = build_env_cfg(compose(["device=cpu", "reward=paper", "reward.k_v=2.0"]), num_envs=1)
     assert env.reward.k_v == 2.0 and env.reward.w_f == 1.0 and env.spawn.air_fraction == 0.0
@@ -116,6 +136,40 @@ def test_derived_values_are_derived_from_one_declaration():
             if decl.match(line)]
     assert hits == ["dhim/sim/config.py", "dhim/sim/config.py"], hits
     assert not [p for p in (ROOT / "configs").rglob("*.yaml") if "0.68" in p.read_text() or "11.8" in p.read_text()]
+
+
+@pytest.mark.parametrize("preset", ["dr_pd", "dr", "pd", "none"])
+def test_the_gravity_dr_range_follows_the_tasks_gravity(preset):
+    """sim2real.gravity.range_mps2 is derived from task.sim.gravity_mps2 (dhim.config.DERIVED):
+    exactly the trained [0.68, 2.56] at the Moon's gravity, centred on an overridden one, and an
+    explicit range still wins."""
+    from dhim.envs.config import GravityDRCfg, gravity_dr_range
+
+    default = compose(["device=cpu", f"sim2real={preset}"])
+    assert OmegaConf.to_container(default, resolve=True)["sim2real"]["gravity"]["range_mps2"] == [0.68, 2.56]
+    assert build_env_cfg(default, num_envs=1).sim2real.gravity.range_mps2 == GravityDRCfg().range_mps2
+    moved = build_env_cfg(compose(["device=cpu", f"sim2real={preset}", "task.sim.gravity_mps2=3.0"]), num_envs=1)
+    assert moved.sim.gravity_mps2 == 3.0 and moved.sim2real.gravity.range_mps2 == gravity_dr_range(3.0) == [2.06, 3.94]
+    assert load_preset("sim2real", preset, ["task.sim.gravity_mps2=3.0"])["gravity"]["range_mps2"] == [2.06, 3.94]
+    given = compose(["device=cpu", f"sim2real={preset}", "task.sim.gravity_mps2=3.0", "sim2real.gravity.range_mps2=[1.0,2.0]"])
+    assert build_env_cfg(given, num_envs=1).sim2real.gravity.range_mps2 == [1.0, 2.0]
+
+
+def test_an_evaluation_sim2real_preset_takes_the_checkpoints_gravity():
+    """load_policy(sim2real=...) builds the preset's range around the checkpoint's gravity, not the Moon's."""
+    from dhim.inference import load_policy
+
+    class Built(Exception):
+        pass
+
+    def stop(env_cfg):  # before any simulator is built
+        raise Built(env_cfg)
+
+    with pytest.raises(Built) as e:
+        load_policy(str(ROOT / "tests" / "data" / "smoke_checkpoint_a4aded8.pt"), device="cpu", sim2real="dr",
+                    overrides=["task.sim.gravity_mps2=3.0"], env_cfg_edit=stop)
+    env_cfg = e.value.args[0]
+    assert env_cfg.sim.gravity_mps2 == 3.0 and env_cfg.sim2real.gravity.range_mps2 == [2.06, 3.94]
 
 
 def test_a_matrix_yaml_holds_only_its_differences(tmp_path):
