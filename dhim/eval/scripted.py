@@ -16,7 +16,13 @@ term by term:
   flight); now and then the push throws it off the ground altogether;
 - ``pronk``: a feedback-timed pronk: on touchdown crouch, then extend all legs at once, hold the
   nominal pose through the flight; the push-off follows h_cmd: its extension starts from a
-  calibrated guess for h_cmd and is corrected after every landing by the apex error.
+  calibrated guess for h_cmd and is corrected after every landing by the apex error;
+- ``pronk_fwd``: the same pronk, travelling at v_x^cmd: during the push-off the thighs lean back
+  (the feet push backwards, the ground reaction tilts forward) by a lean that starts from a guess
+  for v_x^cmd and is corrected after every landing by the error of the mean forward speed since the
+  landing before; the trunk's pitch at each touchdown shifts lean between the front and rear legs,
+  and in stance a roll damper lengthens the legs of the side that drops. At v_x^cmd <= 0 it is
+  the in-place pronk, action for action.
 
 Every world gets the same command (v_x^cmd, h_cmd) and starts on the ground. Actions are
 joint-target offsets in the policy's units (q* = q_bar + action_scale * a).
@@ -29,7 +35,9 @@ import math
 
 import torch
 
-BEHAVIOURS = ("stand", "shuffle", "bob", "rear", "pronk")
+BEHAVIOURS = ("stand", "shuffle", "bob", "rear", "pronk", "pronk_fwd")
+#: the pronking behaviours: the grid's claim is that the better paid of them beats every other one
+PRONKS = ("pronk", "pronk_fwd")
 
 # joint offsets [rad] of the scripted poses, per leg (hip, thigh, calf); legs FR, FL, RR, RL
 _CROUCH = (0.0, 0.4, -0.5)
@@ -41,6 +49,21 @@ _TUCK = (0.0, 0.6, -0.9)  # a front leg lifted off the ground (rear)
 #: 0.5 m below it (extension 0.6, the crouch p / 0.6 as deep: a weaker extension tips the trunk);
 #: each landing then corrects p by PUSH_GAIN per metre of apex error
 PUSH_AT_575, APEX_PER_PUSH_ABOVE_M, APEX_PER_PUSH_BELOW_M, PUSH_GAIN = 0.6, 0.31, 0.5, 1.5
+
+#: pronk_fwd's lean: a thigh offset [rad] during the push-off (the feet sweep back), LEAN_PER_MPS per
+#: m/s of v_x^cmd to start (measured on the plane: 0.4 rad -> ~0.45 m/s from landing to landing;
+#: the trunk stops in each landing's crouch and the push-off accelerates it again), + LEAN_GAIN per
+#: m/s of each landing-to-landing mean speed error, within +-LEAN_MAX (from ~0.5 rad on the pitch
+#: at takeoff runs away: at v_x^cmd 0.7 it falls); the front thighs lean LEAN_FRONT times the lean,
+#: the rear 2 - LEAN_FRONT times (an even lean pitches the trunk nose-up in flight)
+LEAN_PER_MPS, LEAN_GAIN, LEAN_MAX, LEAN_FRONT = 0.8, 0.3, 0.6, 1.2
+#: pronk_fwd's attitude: each touchdown's pitch [rad] moves PITCH_SHIFT_GAIN rad of lean per rad from
+#: the front to the rear thighs (nose-down: less front lean), within +-PITCH_SHIFT_MAX; in stance
+#: (crouch and push-off) the legs of the side that rolls down lengthen (along extend - crouch) by
+#: ROLL_KD per rad/s of roll rate, the other side's shorten as much (without it the one-foot-first
+#: landings of a travelling pronk build up roll over the cycles; a term in the roll angle itself
+#: did not help)
+PITCH_SHIFT_GAIN, PITCH_SHIFT_MAX, ROLL_KD = 0.1, 0.3, 0.2
 
 
 def push_for_h_cmd(h_cmd: torch.Tensor) -> torch.Tensor:
@@ -58,9 +81,10 @@ def _pose(offsets: tuple[float, float, float], legs: tuple[int, ...] = (0, 1, 2,
 
 class ScriptedController:
     """Actions (N, 12) for ``behaviour`` in each world: ``behaviours`` is a list of names, one
-    per world. ``push`` is the pronk's push-off strength p, the same for every world: extension
+    per world. ``push`` is the pronks' push-off strength p, the same for every world: extension
     max(p, 0.6), crouch min(1, p / 0.6) (0.6: a ~0.58 m apex, 1.0: ~0.7 m; see PUSH_AT_575);
-    None: p from each world's h_cmd, corrected after every landing."""
+    None: p from each world's h_cmd, corrected after every landing. pronk_fwd's lean follows each
+    world's v_x^cmd (LEAN_PER_MPS), corrected after every landing."""
 
     def __init__(self, env, behaviours: list[str], push: float | None = None, stand_s: float = 0.5,
                  rear_scale: float = 1.6):
@@ -96,11 +120,35 @@ class ScriptedController:
         #: pronk phase clock: steps since the last touchdown (or since the start)
         self.since_touchdown = torch.zeros(n, dtype=torch.long, device=dev)
         self.airborne = torch.zeros(n, dtype=torch.long, device=dev)
+        # pronk_fwd: thigh units; +1 front / -1 rear; +1 right / -1 left (legs FR, FL, RR, RL)
+        self.thigh_unit = torch.zeros(12, device=dev)
+        self.thigh_unit[1::3] = self.scale
+        self.front_sign = torch.tensor([1.0] * 6 + [-1.0] * 6, device=dev)
+        self.right_sign = torch.tensor(([1.0] * 3 + [-1.0] * 3) * 2, device=dev)
+        self.lean_split = torch.where(self.front_sign > 0, LEAN_FRONT, 2.0 - LEAN_FRONT) * self.thigh_unit
+        self.lengthen = _pose(tuple(e - c for e, c in zip(_EXTEND, _CROUCH))).to(dev) * self.scale
+        #: pronk_fwd's lean [rad] and its front-to-rear shift [rad], per world
+        self.lean = (LEAN_PER_MPS * env.vx_cmd).clamp(-LEAN_MAX, LEAN_MAX)
+        self.pitch_shift = torch.zeros(n, device=dev)
+        #: pronk_fwd: the trunk's x at the last jump's touchdown (at the start before the first), steps
+        #: since then, and whether a jump has landed yet (the first cycle includes the standing start)
+        self.cycle_x = env.base_pos[:, 0].clone()
+        self.cycle_steps = torch.zeros(n, dtype=torch.long, device=dev)
+        self.landed = torch.zeros(n, dtype=torch.bool, device=dev)
+        #: pronk_fwd: the mean forward speed of the last landing-to-landing cycle [m/s]
+        self.cycle_v = torch.zeros(n, device=dev)
 
     def reset(self, mask: torch.Tensor) -> None:
         self.t = torch.where(mask, torch.zeros_like(self.t), self.t)
         self.since_touchdown = torch.where(mask, torch.full_like(self.t, -self.stand_steps), self.since_touchdown)
         self.airborne = torch.where(mask, torch.zeros_like(self.t), self.airborne)
+        env = self.env
+        self.lean = torch.where(mask, (LEAN_PER_MPS * env.vx_cmd).clamp(-LEAN_MAX, LEAN_MAX), self.lean)
+        self.pitch_shift = torch.where(mask, torch.zeros_like(self.pitch_shift), self.pitch_shift)
+        self.cycle_x = torch.where(mask, env.base_pos[:, 0], self.cycle_x)
+        self.cycle_steps = torch.where(mask, torch.zeros_like(self.cycle_steps), self.cycle_steps)
+        self.landed = self.landed & ~mask
+        self.cycle_v = torch.where(mask, torch.zeros_like(self.cycle_v), self.cycle_v)
 
     def __call__(self) -> torch.Tensor:
         env, n = self.env, self.env.num_envs
@@ -108,6 +156,19 @@ class ScriptedController:
             err = env.h_cmd - env.apex_h
             self.push = torch.where(env.last_jump_ended, (self.push + PUSH_GAIN * err).clamp(0.3, 1.3),
                                             self.push)
+        # pronk_fwd: a jump landed at the last step: the mean forward speed since the landing before
+        # corrects the lean, the touchdown pitch shifts it between front and rear
+        jump = env.last_jump_ended
+        self.cycle_steps = self.cycle_steps + 1
+        v = (env.base_pos[:, 0] - self.cycle_x) / (self.cycle_steps.float() * env.dt)
+        cycle = jump & self.landed
+        self.cycle_v = torch.where(cycle, v, self.cycle_v)
+        self.lean = torch.where(cycle, (self.lean + LEAN_GAIN * (env.vx_cmd - v)).clamp(-LEAN_MAX, LEAN_MAX), self.lean)
+        shift = (self.pitch_shift - PITCH_SHIFT_GAIN * env.pitch).clamp(-PITCH_SHIFT_MAX, PITCH_SHIFT_MAX)
+        self.pitch_shift = torch.where(jump, shift, self.pitch_shift)
+        self.cycle_x = torch.where(jump, env.base_pos[:, 0], self.cycle_x)
+        self.cycle_steps = torch.where(jump, torch.zeros_like(self.cycle_steps), self.cycle_steps)
+        self.landed = self.landed | jump
         contact = env.foot_contact.any(-1)
         # pronk: a touchdown after >= 5 airborne steps restarts the crouch/extend cycle
         touchdown = contact & (self.airborne >= 5)
@@ -117,9 +178,17 @@ class ScriptedController:
         p = self.push.unsqueeze(-1)
         extend = p.clamp(min=0.6) * self.extend_unit
         crouch = (p / 0.6).clamp(max=1.0) * self.crouch
-        pronk = torch.where((k >= 0) & (k < self.crouch_steps), crouch,
-                            torch.where((k >= self.crouch_steps) & (k < self.crouch_steps + self.extend_steps),
-                                        extend, torch.zeros_like(self.crouch)))
+        crouching = (k >= 0) & (k < self.crouch_steps)
+        pushing = (k >= self.crouch_steps) & (k < self.crouch_steps + self.extend_steps)
+        zero = torch.zeros_like(self.crouch)
+        pronk = torch.where(crouching, crouch, torch.where(pushing, extend, zero))
+        # pronk_fwd: + the lean (shifted front to rear) in the push-off, + the roll damper in stance
+        lean = (self.lean.unsqueeze(-1) * self.lean_split
+                + self.pitch_shift.unsqueeze(-1) * self.front_sign * self.thigh_unit)
+        roll = (ROLL_KD * env.base_ang_vel_b[:, 0]).unsqueeze(-1) * self.right_sign * self.lengthen
+        travel = (env.vx_cmd > 0).unsqueeze(-1)  # at v_x^cmd <= 0: the in-place pronk
+        pronk_fwd = (pronk + torch.where(travel & pushing, lean, zero)
+                     + torch.where(travel & (crouching | pushing), roll, zero))
         # rear: a 1.6 s cycle: load the front legs, push them straight, tuck them while the trunk tips back
         c = (self.t % 80).unsqueeze(-1)
         rear = torch.where(c < 15, self.rear_load, torch.where(c < 22, self.rear_push, self.rear_tuck))
@@ -127,7 +196,7 @@ class ScriptedController:
         bob = self.bob_low * (0.5 - 0.5 * torch.cos(phase))
         shuffle = torch.where(torch.sin(phase) > 0, self.trot_a, self.trot_b) * torch.sin(phase).abs()
         stand = torch.zeros(n, 12, device=env.device)
-        out = torch.stack([stand, shuffle, bob, rear, pronk], 0)  # (5, N, 12) in BEHAVIOURS order
+        out = torch.stack([stand, shuffle, bob, rear, pronk, pronk_fwd], 0)  # (6, N, 12) in BEHAVIOURS order
         self.t = self.t + 1
         return out.gather(0, self.kind.view(1, n, 1).expand(1, n, 12)).squeeze(0)
 
@@ -161,7 +230,9 @@ def run_behaviours(env_cfg, worlds_per_behaviour: int = 2, vx_cmd: float = 0.0, 
     """Run each behaviour in ``worlds_per_behaviour`` worlds for one episode of ``seconds``.
 
     Returns {behaviour: {"return_per_s", "return_per_alive_s", "rew_<term>" (per second),
-    "jumps", "apex_err_m", "survived_s", "landing_success"}}, means over that behaviour's worlds.
+    "jumps", "apex_err_m", "survived_s", "landing_success", "vx_mps"}}, means over that behaviour's
+    worlds; vx_mps is the trunk's mean forward speed (its x displacement over the time alive, the
+    standing start included).
     A world that falls keeps what it earned until then: its return per second counts the whole
     episode time, its return per second alive only the time until the fall.
     """
@@ -193,6 +264,9 @@ def run_grid(env_cfg, commands: list[tuple[float, float]], worlds_per_behaviour:
     apex_err = torch.zeros(n, device=env.device)
     good = torch.zeros(n, device=env.device)
     survived = torch.zeros(n, device=env.device)
+    x0 = env.base_pos[:, 0].clone()
+    # the trunk's x and the time at the last step before the episode's end (its reset moves x)
+    x_last, t_last = x0.clone(), torch.full((n,), env.dt, device=env.device)
     steps = env.max_episode_length
     with torch.inference_mode():
         for t in range(steps):
@@ -207,6 +281,9 @@ def run_grid(env_cfg, commands: list[tuple[float, float]], worlds_per_behaviour:
             apex_err = torch.where(ended, last["apex_err_sum"], apex_err)
             good = torch.where(ended, last["landing_successes"], good)
             survived = torch.where(ended, last["survival_s"], survived)
+            going = alive & ~dones
+            x_last = torch.where(going, env.base_pos[:, 0], x_last)
+            t_last = torch.where(going, torch.full_like(t_last, (t + 1) * env.dt), t_last)
             alive = alive & ~dones
             if not bool(alive.any()):
                 break
@@ -228,6 +305,7 @@ def run_grid(env_cfg, commands: list[tuple[float, float]], worlds_per_behaviour:
                 "apex_err_m": float(apex_err[m].sum()) / j if j > 0 else float("nan"),
                 "landing_success": float(good[m].sum() / jumps[m].sum()) if j > 0 else float("nan"),  # landings = jumps
                 "survived_s": float(survived[m].mean()),
+                "vx_mps": float(((x_last - x0) / t_last)[m].mean()),
             })
             out[c][b] = res
     return out
