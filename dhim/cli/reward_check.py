@@ -4,12 +4,13 @@
          [--seconds 10] [--worlds 1] [--device cpu]
 
 Runs stand, shuffle (trot in place), bob (crouch/extend without leaving the ground), rear (up on
-the hind legs) and a feedback-timed pronk whose push-off follows h_cmd (dhim/eval/scripted.py)
-on a plane, with the config the overrides compose (default: the training config), at every
-command of the grid (default: h_cmd 0.5 / 0.575 / 0.65 m x v_cmd 0 / 0.5 m/s), and prints one
-Markdown table per command: the return per second of episode (and per second alive, for
-behaviours that fall), term by term, with jumps and apex error. The reward is right when the
-pronk wins clearly at every command.
+the hind legs), a feedback-timed pronk whose push-off follows h_cmd, and pronk_fwd, the same pronk
+travelling at v_cmd (dhim/eval/scripted.py), on a plane, with the config the overrides compose
+(default: the training config), at every command of the grid (default: h_cmd 0.5 / 0.575 / 0.65 m
+x v_cmd 0 / 0.5 m/s), and prints one Markdown table per command: the return per second of episode
+(and per second alive, for behaviours that fall), term by term, with jumps, apex error and the
+trunk's mean forward speed. The reward is right when pronking (the better paid of the two pronks)
+wins clearly at every command, and at v_cmd > 0 the pronk that travels out-earns the one in place.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import sys
 
 
 def main(argv: list[str] | None = None) -> int:
-    from dhim.eval.scripted import GRID_H_CMD_M, GRID_VX_CMD_MPS
+    from dhim.eval.scripted import GRID_H_CMD_M, GRID_VX_CMD_MPS, PRONKS
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("overrides", nargs="*", help="Hydra overrides of the training config (e.g. reward=no_phase)")
@@ -42,16 +43,18 @@ def main(argv: list[str] | None = None) -> int:
     for (vx, h), res in grid.items():
         terms = [k for k in next(iter(res.values())) if k.startswith("rew_")]
         head = ["behaviour", "return/s", "per s alive", *[t[4:] for t in terms], "jumps", "apex err. (m)", "landing",
-                "survived (s)"]
-        pronk = res.get("pronk", {}).get("return_per_s", float("nan"))
-        rivals = [r["return_per_alive_s"] for b, r in res.items() if b != "pronk"]
+                "survived (s)", "v_x (m/s)"]
+        pronks = [b for b in PRONKS if b in res]
+        best = max(pronks, key=lambda b: res[b]["return_per_s"]) if pronks else "pronk"
+        pronk = res.get(best, {}).get("return_per_s", float("nan"))
+        rivals = [r["return_per_alive_s"] for b, r in res.items() if b not in PRONKS]
         ratio = pronk / max(rivals) if rivals and max(rivals) > 0 else float("nan")
-        print(f"\n### v_cmd {vx:g} m/s, h_cmd {h:g} m: pronk / best other = {fmt(ratio)}\n")
+        print(f"\n### v_cmd {vx:g} m/s, h_cmd {h:g} m: best pronk ({best}) / best other = {fmt(ratio)}\n")
         print("| " + " | ".join(head) + " |")
         print("|" + "---|" * len(head))
         for b, r in res.items():
             row = [b, fmt(r["return_per_s"]), fmt(r["return_per_alive_s"]), *[fmt(r[t]) for t in terms], fmt(r["jumps"]),
-                   fmt(r["apex_err_m"]), fmt(r["landing_success"]), fmt(r["survived_s"])]
+                   fmt(r["apex_err_m"]), fmt(r["landing_success"]), fmt(r["survived_s"]), fmt(r["vx_mps"])]
             print("| " + " | ".join(row) + " |")
     return 0
 
