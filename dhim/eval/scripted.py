@@ -135,8 +135,6 @@ class ScriptedController:
         self.cycle_x = env.base_pos[:, 0].clone()
         self.cycle_steps = torch.zeros(n, dtype=torch.long, device=dev)
         self.landed = torch.zeros(n, dtype=torch.bool, device=dev)
-        #: pronk_fwd: the mean forward speed of the last landing-to-landing cycle [m/s]
-        self.cycle_v = torch.zeros(n, device=dev)
 
     def reset(self, mask: torch.Tensor) -> None:
         self.t = torch.where(mask, torch.zeros_like(self.t), self.t)
@@ -148,21 +146,18 @@ class ScriptedController:
         self.cycle_x = torch.where(mask, env.base_pos[:, 0], self.cycle_x)
         self.cycle_steps = torch.where(mask, torch.zeros_like(self.cycle_steps), self.cycle_steps)
         self.landed = self.landed & ~mask
-        self.cycle_v = torch.where(mask, torch.zeros_like(self.cycle_v), self.cycle_v)
 
     def __call__(self) -> torch.Tensor:
         env, n = self.env, self.env.num_envs
         if self.follow_h_cmd:  # a jump landed at the last step: correct the push-off by its apex error
             err = env.h_cmd - env.apex_h
-            self.push = torch.where(env.last_jump_ended, (self.push + PUSH_GAIN * err).clamp(0.3, 1.3),
-                                            self.push)
+            self.push = torch.where(env.last_jump_ended, (self.push + PUSH_GAIN * err).clamp(0.3, 1.3), self.push)
         # pronk_fwd: a jump landed at the last step: the mean forward speed since the landing before
         # corrects the lean, the touchdown pitch shifts it between front and rear
         jump = env.last_jump_ended
         self.cycle_steps = self.cycle_steps + 1
         v = (env.base_pos[:, 0] - self.cycle_x) / (self.cycle_steps.float() * env.dt)
         cycle = jump & self.landed
-        self.cycle_v = torch.where(cycle, v, self.cycle_v)
         self.lean = torch.where(cycle, (self.lean + LEAN_GAIN * (env.vx_cmd - v)).clamp(-LEAN_MAX, LEAN_MAX), self.lean)
         shift = (self.pitch_shift - PITCH_SHIFT_GAIN * env.pitch).clamp(-PITCH_SHIFT_MAX, PITCH_SHIFT_MAX)
         self.pitch_shift = torch.where(jump, shift, self.pitch_shift)
