@@ -36,6 +36,7 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"checkpoint not found: {args.checkpoint}")
 
     from dhim.cli import warn_if_unfixed_hfield
+    from dhim.envs.jumps import landing_summary
     from dhim.eval.render import choose_gl_backend
 
     gl = None if args.no_video else choose_gl_backend()  # before mujoco is imported
@@ -109,8 +110,7 @@ def main(argv: list[str] | None = None) -> int:
         "steps": args.steps, "envs": env.num_envs, "episodes finished": int(live.sum()),
         "falls": int((live & (metrics.result["time_out"] < 0.5)).sum()),
         "jumps": int(jumps), "landings": int(jumps),  # an alias: every jump ends in its landing
-        "Landing SR (%)": 100.0 * succ / jumps if jumps else float("nan"),
-        "Height Err. (m)": err / jumps if jumps else float("nan"),
+        **landing_summary(jumps, succ, err),
         "sim wall time (s)": round(sim_s, 1),
     })
     print("[play] metrics: " + json.dumps(summary, default=float))

@@ -28,7 +28,7 @@ import numpy as np
 
 from dhim.deploy.spec import ESTIMATE_NAMES, load_spec
 from dhim.envs.history import HistoryRing, ring_size
-from dhim.envs.jumps import JumpState, jump_step
+from dhim.envs.jumps import JumpState, jump_step, landing_summary
 from dhim.envs.math_utils import roll_pitch
 from dhim.envs.spawn import spawn_base_height, stance_feet_xy
 from dhim.inference import eval_h_cmd  # torch-free: the rule, not the loader
@@ -397,8 +397,7 @@ class Sim2SimResult:
             "steps": self.steps, "envs": 1, "episodes finished": len(eps),
             "falls": sum(1 for e in eps if not e["time_out"]),
             "jumps": jumps, "landings": jumps,  # an alias: every jump ends in its landing (play.py's key)
-            "Landing SR (%)": 100.0 * sum(e["landing_successes"] for e in eps) / jumps if jumps else float("nan"),
-            "Height Err. (m)": sum(e["apex_err_sum"] for e in eps) / jumps if jumps else float("nan"),
+            **landing_summary(jumps, sum(e["landing_successes"] for e in eps), sum(e["apex_err_sum"] for e in eps)),
             "Survival (s)": float(np.mean([e["survival_s"] for e in eps])) if eps else float("nan"),
             "sim wall time (s)": round(self.wall_s, 1),
             "real-time factor": round(sum(e["episode_s"] for e in eps) / self.wall_s, 2) if self.wall_s > 0

@@ -48,3 +48,14 @@ def jump_step(s: JumpState, h, contact, h_thr: float, min_air_steps: int, xp) ->
 def policy_airborne(s: JumpState):
     """No foot on the ground now, and not the spawn's drop: the steps R_apex may pay."""
     return (s.air_steps > 0) & ~s.spawn
+
+
+def landing_summary(jumps: float, landing_successes: float, apex_err_sum: float) -> dict[str, float]:
+    """Table I's two jump columns from the totals of some episodes: ``Landing SR (%)`` (good
+    landings per landing; a landing is a jump's touchdown, so per jump) and ``Height Err. (m)``
+    (the mean apex error per jump); NaN for both when there was no jump. Plain floats in, out: the
+    env's metrics, the C-MuJoCo runtime's summary and the replay's all report them so."""
+    jumps, good, err = float(jumps), float(landing_successes), float(apex_err_sum)
+    if jumps <= 0:
+        return {"Landing SR (%)": float("nan"), "Height Err. (m)": float("nan")}
+    return {"Landing SR (%)": 100.0 * good / jumps, "Height Err. (m)": err / jumps}

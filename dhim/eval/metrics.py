@@ -20,6 +20,8 @@ from dataclasses import dataclass, field
 
 import torch
 
+from dhim.envs.jumps import landing_summary
+
 ESTIMATES = ("v_x", "v_y", "v_z", "h")  #: order of the estimator outputs and of est_target
 TABLE_COLUMNS = ("v_z MSE", "v_x MSE", "v_y MSE", "h MSE", "Survival (s)", "Landing SR (%)", "Height Err. (m)",
                  "Jumps/ep.", "Jumped (%)")
@@ -72,9 +74,7 @@ class EpisodeMetrics:
         for i, name in enumerate(ESTIMATES):
             out[f"{name} MSE"] = float(self.sq_err[m, i].sum() / steps) if steps > 0 else float("nan")
         out["Survival (s)"] = float(r["survival_s"].mean()) if m.any() else float("nan")
-        jumps = r["jumps"].sum()  # = the landings
-        out["Landing SR (%)"] = float(100.0 * r["landing_successes"].sum() / jumps) if jumps > 0 else float("nan")
-        out["Height Err. (m)"] = float(r["apex_err_sum"].sum() / jumps) if jumps > 0 else float("nan")
+        out.update(landing_summary(r["jumps"].sum(), r["landing_successes"].sum(), r["apex_err_sum"].sum()))
         out["episodes"] = int(m.sum())
         out["time-outs (%)"] = float(100.0 * r["time_out"].mean()) if m.any() else float("nan")
         out["Jumps/ep."] = float(r["jumps"].mean()) if m.any() else float("nan")
