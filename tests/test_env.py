@@ -259,7 +259,7 @@ def test_sized_buffers_keep_their_margin_over_landings_on_the_hardest_patches():
     dhim-contact-budget): worlds on the d = 1 patch of every terrain type, spawned in the
     air anywhere on the patch and pronking (real hops and landings, some falls), stay well
     inside them: no overflow, and at least 1.5x headroom over the most rows any world needed."""
-    from dhim.eval.scripted import ScriptedController
+    from dhim.envs.scripted import ScriptedController
 
     cfg = compose(["terrain=curriculum", "device=cpu", "sim2real=dr_pd", "task.spawn.air_fraction=1.0",
                    "task.spawn.xy_noise_m=3.5"])

@@ -16,7 +16,7 @@ import torch
 
 from dhim.config import build_env_cfg, compose
 from dhim.envs.lunar_pronk import OBS_DIM, LunarPronkEnv
-from dhim.eval.scripted import ScriptedController
+from dhim.envs.scripted import ScriptedController
 
 H_CMD, VX_CMD = 0.58, 0.3
 #: fixed commands, no observation noise (observations are not under test here)

@@ -41,7 +41,7 @@ def run(scenario: str, worlds_per_col: int, seconds: float, seed: int, sim_overr
 
     from dhim.config import build_env_cfg, compose
     from dhim.envs.lunar_pronk import LunarPronkEnv
-    from dhim.eval.scripted import ScriptedController
+    from dhim.envs.scripted import ScriptedController
     from dhim.terrain.config import TERRAIN_TYPES
 
     air = scenario.startswith("drop")
