@@ -162,6 +162,23 @@ class DHPPO(PPO):
         return alg  # type: ignore[return-value]
 
     # --- training -------------------------------------------------------------------------------
+    actor_frozen: bool = False
+    """While True (``freeze_actor``), an update trains the critic alone: the policy stays as it is."""
+
+    def freeze_actor(self, frozen: bool) -> None:
+        """Hold the policy fixed (``train.py init=... init_freeze_actor=K``: the first K iterations of a
+        fine-tune, while the critic settles) or release it: the actor's MLP and std get no gradient,
+        its o_t normalizer does not update (eval mode) and the estimator is not trained, so the
+        actions for a given history stay exactly as they were; the critic learns as usual."""
+        self.actor_frozen = bool(frozen)
+        est_ids = {id(p) for p in self.estimator.parameters()} if self.estimator is not None else set()
+        for p in self._raw_actor.parameters():
+            if id(p) not in est_ids:
+                p.requires_grad_(not frozen)
+        normalizer = getattr(self._raw_actor, "obs_normalizer", None)
+        if isinstance(normalizer, nn.Module):
+            normalizer.train(not frozen and self._raw_actor.training)
+
     def update(self) -> dict[str, float]:
         """PPO on the policy that collected the rollout, then the estimator (see the module doc)."""
         if not self._sync_free_ppo():
@@ -173,8 +190,9 @@ class DHPPO(PPO):
                 obs_sub, old_sub = self._kl_subsample(data)
                 after_ppo = self._distribution_params(obs_sub)
                 stats["kl_ppo"] = self._kl(old_sub, after_ppo)
-            with self.timer("estimator_update"):
-                stats.update(self._update_estimator(data))
+            if not self.actor_frozen:
+                with self.timer("estimator_update"):
+                    stats.update(self._update_estimator(data))
             with self.timer("kl_logged"):
                 stats["kl_estimator"] = self._kl(after_ppo, self._distribution_params(obs_sub))
         with self.timer("host_read"):
@@ -202,7 +220,8 @@ class DHPPO(PPO):
         loss_dict = super().update()
         after_ppo = self._distribution_params(obs_sub)
         stats["kl_ppo"] = self._kl(old_sub, after_ppo)
-        stats.update(self._update_estimator(data))
+        if not self.actor_frozen:
+            stats.update(self._update_estimator(data))
         stats["kl_estimator"] = self._kl(after_ppo, self._distribution_params(obs_sub))
         loss_dict.update(_to_floats(stats))
         return loss_dict
@@ -329,54 +348,11 @@ class DHPPO(PPO):
         """``update_estimator`` with its statistics left on the device (0-d tensors): the whole
         update queues without a host read (no ``.item()``, no data-dependent shapes)."""
         assert self.estimator is not None and self.estimator_optimizer is not None
-        cfg, st, est = self.estimator_cfg, self.storage, self.estimator
+        cfg, st = self.estimator_cfg, self.storage
         data = self._rollout_tensors() if data is None else data
-        num_envs = st.num_envs
-        batch_size = st.num_transitions_per_env * num_envs
-        mini_batch_size = batch_size // cfg.num_mini_batches
-        stats: dict[str, torch.Tensor] = {}
-
-        # Out-of-sample error: the estimator as the policy used it while collecting this rollout.
-        with torch.no_grad():
-            sq_err = torch.zeros(len(ESTIMATE_NAMES), device=self.device)
-            for start in range(0, batch_size, mini_batch_size):
-                sl = slice(start, start + mini_batch_size)
-                estimates, _ = est(data["short"][sl], data["long"][sl])
-                sq_err += (estimates - data["target"][sl]).square().sum(dim=0)
-            mse = sq_err / batch_size
-        for i, name in enumerate(ESTIMATE_NAMES):
-            stats[f"mse_{name}"] = mse[i]
-        for branch in cfg.branches:
-            stats[f"est_valid_{branch}"] = data[f"valid_{branch}"].float().mean()
-
-        terms = {"est_reg": "reg", "est_total": "total", **{f"est_nce_{b}": f"nce_{b}" for b in cfg.branches}}
-        sums = {k: torch.zeros((), device=self.device) for k in terms}  # summed on device
-        num_updates = 0
-        for _ in range(cfg.num_epochs):
-            perm = torch.randperm(cfg.num_mini_batches * mini_batch_size, device=self.device)
-            for i in range(cfg.num_mini_batches):
-                idx = perm[i * mini_batch_size : (i + 1) * mini_batch_size]
-                futures = {}
-                for branch in cfg.branches:
-                    fut = future_index(idx, cfg.delta(branch), num_envs).clamp_(max=batch_size - 1)
-                    futures[branch] = (data["frames"][fut], data[f"valid_{branch}"][idx])
-                out = est.losses(data["short"][idx], data["long"][idx], data["target"][idx], futures)
-                self.estimator_optimizer.zero_grad(set_to_none=True)
-                out["total"].backward()
-                if self.is_multi_gpu:
-                    self.reduce_estimator_gradients()
-                nn.utils.clip_grad_norm_(est.parameters(), cfg.max_grad_norm)
-                self.estimator_optimizer.step()
-                for key, term in terms.items():
-                    sums[key] += out[term].detach()
-                num_updates += 1
-        # PPO clips and reduces over all actor parameters: estimator grads must not linger.
-        self.estimator_optimizer.zero_grad(set_to_none=True)
-        # Frame statistics: once per update over the whole rollout, as rsl-rl's normalizers.
-        if est.training:
-            est.update_normalization(data["frames"])
-        stats.update({k: v / num_updates for k, v in sums.items()})
-        return stats
+        return train_estimator(self.estimator, self.estimator_optimizer, cfg, data, st.num_envs,
+                               st.num_transitions_per_env * st.num_envs, cfg.num_epochs, cfg.num_mini_batches,
+                               self.reduce_estimator_gradients if self.is_multi_gpu else None)
 
     def reduce_estimator_gradients(self) -> None:
         """Average the estimator's gradients over all ranks (PPO's reduction covers only its own
@@ -419,6 +395,69 @@ class DHPPO(PPO):
         self.loaded_config = loaded_dict.get("config")
         return load_iteration
 
+
+
+def train_estimator(est: DualHorizonEstimator, optimizer: torch.optim.Optimizer, cfg: EstimatorCfg, data: dict,
+                    num_envs: int, batch_size: int, num_epochs: int, num_mini_batches: int,
+                    reduce_gradients=None, max_updates: int | None = None) -> dict[str, torch.Tensor]:
+    """L_DH minimization (the estimator's own losses) on ``data``, a flat [T·N] rollout as
+    ``DHPPO._rollout_tensors`` makes it (``short``, ``long``, ``target``, ``frames`` and per branch
+    ``valid_<branch>``: whether o_{t+δ} lies in the same episode and rollout), with the estimator's
+    own optimizer: ``num_epochs`` passes of ``num_mini_batches`` random minibatches over the first
+    ``batch_size`` samples. DHPPO runs it on each rollout; imitation (dhim.algo.imitation) on its
+    aggregated dataset (rounds of the same N worlds stacked along T, so the future of a flat index
+    stays ``future_index``). Returns 0-d tensors, no host read: the pre-update MSE of each
+    estimate, ``est_valid_<branch>``, and the mean ``est_reg`` / ``est_nce_<branch>`` /
+    ``est_total`` over the minibatches. ``reduce_gradients``: called after each backward (several GPUs);
+    ``max_updates``: stop after that many minibatches (random ones of the whole data: imitation's
+    fixed cost per round)."""
+    device = data["target"].device
+    mini_batch_size = batch_size // num_mini_batches
+    stats: dict[str, torch.Tensor] = {}
+
+    # Out-of-sample error: the estimator as the policy used it while collecting this rollout.
+    with torch.no_grad():
+        sq_err = torch.zeros(len(ESTIMATE_NAMES), device=device)
+        for start in range(0, batch_size, mini_batch_size):
+            sl = slice(start, start + mini_batch_size)
+            estimates, _ = est(data["short"][sl], data["long"][sl])
+            sq_err += (estimates - data["target"][sl]).square().sum(dim=0)
+        mse = sq_err / batch_size
+    for i, name in enumerate(ESTIMATE_NAMES):
+        stats[f"mse_{name}"] = mse[i]
+    for branch in cfg.branches:
+        stats[f"est_valid_{branch}"] = data[f"valid_{branch}"].float().mean()
+
+    terms = {"est_reg": "reg", "est_total": "total", **{f"est_nce_{b}": f"nce_{b}" for b in cfg.branches}}
+    sums = {k: torch.zeros((), device=device) for k in terms}  # summed on device
+    num_updates = 0
+    for _ in range(num_epochs):
+        perm = torch.randperm(num_mini_batches * mini_batch_size, device=device)
+        for i in range(num_mini_batches):
+            if max_updates is not None and num_updates >= max_updates:
+                break
+            idx = perm[i * mini_batch_size : (i + 1) * mini_batch_size]
+            futures = {}
+            for branch in cfg.branches:
+                fut = future_index(idx, cfg.delta(branch), num_envs).clamp_(max=batch_size - 1)
+                futures[branch] = (data["frames"][fut], data[f"valid_{branch}"][idx])
+            out = est.losses(data["short"][idx], data["long"][idx], data["target"][idx], futures)
+            optimizer.zero_grad(set_to_none=True)
+            out["total"].backward()
+            if reduce_gradients is not None:
+                reduce_gradients()
+            nn.utils.clip_grad_norm_(est.parameters(), cfg.max_grad_norm)
+            optimizer.step()
+            for key, term in terms.items():
+                sums[key] += out[term].detach()
+            num_updates += 1
+    # PPO clips and reduces over all actor parameters: estimator grads must not linger.
+    optimizer.zero_grad(set_to_none=True)
+    # Frame statistics: once per update over the whole rollout, as rsl-rl's normalizers.
+    if est.training:
+        est.update_normalization(data["frames"][:batch_size])
+    stats.update({k: v / num_updates for k, v in sums.items()})
+    return stats
 
 def adapted_lr(lr: torch.Tensor, kl: torch.Tensor, desired_kl: float) -> torch.Tensor:
     """rsl-rl 5.5's adaptive learning-rate rule on device tensors (no host read): kl > 2·desired
