@@ -15,6 +15,10 @@ max_iterations: 1500  # PPO iterations of this run (the paper trains 6000)
 seed: 1
 device: auto          # auto | cpu | cuda | cuda:N
 resume: null          # a run dir or a model_*.pt to continue from (same config)
+init: null            # a run dir or a model_*.pt to start a NEW run from: its actor, estimator, normalizers
+                      #  and critic (e.g. dhim-imitate's); fresh optimizers, lr schedule and iteration 0
+init_std: null        # with init: the action std to start from (null: the checkpoint's)
+init_freeze_actor: 0  # with init: hold the policy fixed for this many iterations while the critic settles
 save_interval: 50     # checkpoint every N iterations (and at the end)
 log_dir: null         # null: the Hydra run dir
 time_limit_min: null  # stop (with a checkpoint) after this many minutes of training; resume= continues

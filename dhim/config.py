@@ -27,7 +27,8 @@ from dhim.utils.config import ConfigError, from_dict, to_dict
 CPU_DEFAULT_NUM_ENVS = 16
 GPU_DEFAULT_NUM_ENVS = 4096
 TOP_LEVEL_KEYS = {"task", "terrain", "reward", "sim2real", "estimator", "algo", "num_envs", "max_iterations",
-                  "seed", "device", "resume", "save_interval", "log_dir", "time_limit_min", "allow_unfixed_hfield"}
+                  "seed", "device", "resume", "save_interval", "log_dir", "time_limit_min", "allow_unfixed_hfield",
+                  "init", "init_std", "init_freeze_actor"}
 
 
 #: fields of EnvCfg that are not keys of the task group: the top level and the other groups set them
@@ -58,11 +59,13 @@ def schema_nodes() -> dict[str, dict]:
     ``reward_coefficients`` (RewardCfg less ``scales``: for a variant that names its own terms),
     ``sim2real``, ``estimator``. (Hydra merges dicts, so a preset on the full node could not take a
     default type or term out: the two reduced nodes leave the dict to the preset.)"""
+    from dhim.algo.imitation_config import ImitationCfg
     from dhim.estimator.config import EstimatorCfg
 
     task = {k: v for k, v in to_dict(EnvCfg()).items() if k not in NOT_IN_TASK}
     nodes = {"task": task, "terrain": to_dict(TerrainCfg()), "reward": to_dict(RewardCfg()),
-             "sim2real": to_dict(Sim2RealCfg()), "estimator": to_dict(EstimatorCfg())}
+             "sim2real": to_dict(Sim2RealCfg()), "estimator": to_dict(EstimatorCfg()),
+             "imitation": to_dict(ImitationCfg())}
     nodes["terrain_scene"] = {k: v for k, v in nodes["terrain"].items() if k != "proportions"}
     nodes["reward_coefficients"] = {k: v for k, v in nodes["reward"].items() if k != "scales"}
     for group, paths in NOT_CONFIG.items():
@@ -95,8 +98,9 @@ register_resolvers()
 register_schemas()
 
 
-def compose(overrides: list[str] | None = None) -> DictConfig:
-    """The composed config for ``overrides`` (as on the command line), outside a Hydra app."""
+def compose(overrides: list[str] | None = None, config_name: str = "config") -> DictConfig:
+    """The composed config for ``overrides`` (as on the command line), outside a Hydra app;
+    ``config_name``: the primary config (``config``: dhim-train's, ``imitate``: dhim-imitate's)."""
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
@@ -104,7 +108,7 @@ def compose(overrides: list[str] | None = None) -> DictConfig:
     if GlobalHydra.instance().is_initialized():
         GlobalHydra.instance().clear()
     with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
-        cfg = hydra_compose(config_name="config", overrides=list(overrides or []))
+        cfg = hydra_compose(config_name=config_name, overrides=list(overrides or []))
     return cfg
 
 

@@ -22,8 +22,9 @@ from dhim.checkpoint import (  # noqa: F401  (re-exported: dhim.train.load_check
     find_checkpoint,
     load_checkpoint,
 )
+from dhim.algo.actor import action_std, set_action_std
 from dhim.config import build_env_cfg, build_runner_cfg, resolve_device_and_envs
-from dhim.utils.config import to_dict
+from dhim.utils.config import ConfigError, to_dict
 
 
 def _sync(device: str) -> None:
@@ -61,6 +62,11 @@ class DhimRunner(OnPolicyRunner):
         self.time_limit_s = time_limit_s  #: stop (with a checkpoint) once a learn() call ran this long
         self.stop_requested = False  #: set by SIGTERM/SIGINT: finish the iteration, save, return
         self._overflow_warned = False
+        #: how the policy was made (saved in every checkpoint): PPO from scratch, a fine-tune of an
+        #: ``init=`` checkpoint, or imitation (dhim.algo.imitation); a resume keeps its checkpoint's
+        self.provenance: dict = {"method": "ppo"}
+        #: with ``init_freeze_actor=K``: the policy is held fixed (DHPPO.freeze_actor) until this iteration
+        self.freeze_actor_until = 0
         from dhim.sim import mjw_fixes, simulator  # noqa: F401  (importing simulator applies the fix)
 
         #: whether mujoco-warp's heightfield fix was on in this process (checkpoint, TensorBoard)
@@ -127,6 +133,8 @@ class DhimRunner(OnPolicyRunner):
         steps_per_it = self.cfg["num_steps_per_env"] * env.num_envs * self.gpu_world_size
         t_start = time.perf_counter()
         for it in range(start, end):
+            if self.freeze_actor_until and hasattr(alg, "freeze_actor"):
+                alg.freeze_actor(it < self.freeze_actor_until)
             _sync(dev)
             t0 = time.perf_counter()
             with torch.inference_mode():
@@ -259,6 +267,7 @@ class DhimRunner(OnPolicyRunner):
             "total_steps": self.total_steps,
             "total_time_s": self.total_time,
             "mjw_hfield_fix": self.mjw_hfield_fix,  # the fix's state in the process that wrote this
+            "provenance": copy.deepcopy(self.provenance),
         })
         tmp = path + ".tmp"
         torch.save(d, tmp)
@@ -270,7 +279,55 @@ class DhimRunner(OnPolicyRunner):
         self.current_learning_iteration = int(ck["iter"])
         self.total_steps = int(ck.get("total_steps", 0))
         self.total_time = float(ck.get("total_time_s", 0.0))
+        self.provenance = ck.get("provenance") or {"method": "ppo"}
         return ck
+
+    def init_from(self, path: str, std: float | None = None, freeze_actor: int = 0) -> dict:
+        """Start this (new) run from another checkpoint's actor (MLP, estimator, o_t normalizer, std)
+        and critic (MLP, normalizer): ``train.py init=<run dir or .pt>``. Not a resume: the
+        optimizers, the learning-rate schedule and the iteration count start afresh. ``std``: the
+        Gaussian's starting std (None: the checkpoint's); ``freeze_actor``: hold the policy fixed
+        for that many iterations while the critic settles. A checkpoint whose observation layout,
+        action size or estimator differs is refused, naming the first tensor that does not fit."""
+        ck = load_checkpoint(path, map_location=self.device)
+        alg = self.alg
+        for part, model in (("actor", alg.actor), ("critic", alg.critic)):
+            key = f"{part}_state_dict"
+            if key not in ck:
+                raise ConfigError(f"init={path}: the checkpoint has no {key}")
+            check_state_dict_fits(model.state_dict(), ck[key], f"init={path}: its {part}")
+            model.load_state_dict(ck[key], strict=True)
+        if std is not None:
+            set_action_std(alg.actor, float(std))
+        self.freeze_actor_until = int(freeze_actor)
+        self.provenance = {"method": "ppo", "init": str(path), "init_iteration": int(ck["iter"]),
+                           "init_provenance": ck.get("provenance") or {"method": "ppo"},
+                           "init_std": std, "init_freeze_actor": int(freeze_actor)}
+        return ck
+
+
+def check_state_dict_fits(model_sd: dict, saved_sd: dict, where: str) -> None:
+    """A ConfigError naming what differs when ``saved_sd`` cannot be loaded into a model whose state
+    dict is ``model_sd``: missing/unexpected tensors (another estimator variant or architecture), or
+    a shape that differs (the observation layout: an input layer or a normalizer; the action size:
+    the last layer or the std)."""
+    missing = [k for k in model_sd if k not in saved_sd]
+    extra = [k for k in saved_sd if k not in model_sd]
+    if missing or extra:
+        raise ConfigError(f"{where} is another model: {len(missing)} tensors missing (e.g. {missing[:2]}), "
+                          f"{len(extra)} unexpected (e.g. {extra[:2]}): a different estimator variant or network")
+    for k, v in model_sd.items():
+        if tuple(saved_sd[k].shape) != tuple(v.shape):
+            what = ("the action size" if k.startswith("distribution") or v.dim() >= 1 and k == _last_layer(model_sd)
+                    else "the observation layout or the network")
+            raise ConfigError(f"{where} does not fit this run: {k} is {tuple(saved_sd[k].shape)} in the checkpoint, "
+                              f"{tuple(v.shape)} here ({what} differs)")
+
+
+def _last_layer(sd: dict) -> str | None:
+    """The bias of an MLP's output layer in an rsl-rl model's state dict (its size is the output's)."""
+    biases = [k for k in sd if k.startswith("mlp.") and k.endswith(".bias")]
+    return max(biases, key=lambda k: int(k.split(".")[1])) if biases else None
 
 
 def make_runner(cfg: DictConfig, env, log_dir: str | None, device: str | None = None) -> DhimRunner:
@@ -326,6 +383,10 @@ def train(cfg: DictConfig, run_dir: str, overrides: list[str] | None = None) -> 
     from dhim.envs.lunar_pronk import LunarPronkEnv
 
     ckpt = None
+    given = {ov.lstrip("+~").split("=", 1)[0] for ov in overrides or []}
+    if cfg.get("resume") and "init" in given:
+        raise ConfigError("init= starts a new run from a checkpoint's networks, resume= continues a run: pass one")
+    init = find_checkpoint(str(cfg.init)) if cfg.get("init") and not cfg.get("resume") else None
     if cfg.get("resume"):
         ckpt = find_checkpoint(str(cfg.resume))
         cfg = config_for_resume(cfg, ckpt, overrides)
@@ -366,6 +427,14 @@ def train(cfg: DictConfig, run_dir: str, overrides: list[str] | None = None) -> 
         if ckpt is not None:
             runner.load(ckpt)
             print(f"[dhim] resumed {ckpt}: {runner.current_learning_iteration} iterations done", flush=True)
+        elif init is not None:
+            std = cfg.get("init_std")
+            runner.init_from(init, std=None if std is None else float(std),
+                             freeze_actor=int(cfg.get("init_freeze_actor") or 0))
+            how = runner.provenance["init_provenance"].get("method", "ppo")
+            print(f"[dhim] init from {init} ({how}): actor, estimator, normalizers and critic loaded; fresh "
+                  f"optimizers and lr schedule; action std {action_std(runner.alg.actor):.3f}; the policy held "
+                  f"fixed for {runner.freeze_actor_until} iterations", flush=True)
         todo = int(cfg.max_iterations) - runner.current_learning_iteration
         if todo > 0:
             runner.learn(todo, init_at_random_ep_len=ckpt is None)

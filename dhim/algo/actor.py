@@ -7,6 +7,7 @@ passes the remaining ``actor`` keys (``estimator`` among them) to the constructo
 from __future__ import annotations
 
 import copy
+import math
 import warnings
 
 import torch
@@ -17,6 +18,23 @@ from tensordict import TensorDict
 
 from dhim.estimator import DualHorizonEstimator, EstimatorCfg, z_dim_of
 from dhim.utils.config import ConfigError, from_dict
+
+
+def set_action_std(actor, std: float) -> None:
+    """Set the Gaussian's std of an rsl-rl actor to ``std`` (action units, every action)."""
+    dist = actor.distribution
+    if getattr(dist, "std_type", "scalar") == "log":
+        dist.log_std_param.data.fill_(math.log(std))
+    else:
+        dist.std_param.data.fill_(std)
+
+
+def action_std(actor) -> float:
+    """The mean std of an rsl-rl actor's Gaussian."""
+    dist = actor.distribution
+    if getattr(dist, "std_type", "scalar") == "log":
+        return float(dist.log_std_param.detach().exp().mean())
+    return float(dist.std_param.detach().mean())
 
 
 class DHActorModel(MLPModel):

@@ -1,0 +1,92 @@
+"""The imitation (DAgger) config: the defaults and schema of the ``imitation`` group of
+``dhim-imitate`` (configs/imitate.yaml). Light on purpose (no torch): dhim.config stores it as
+the Hydra schema node ``schema/imitation``, as it does the other groups' dataclasses."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from dhim.utils.config import ConfigError
+
+#: the scripted behaviours a student may imitate (dhim.envs.scripted.PRONKS)
+TEACHERS = ("pronk", "pronk_fwd")
+
+
+@dataclass
+class ImitationCfg:
+    """DAgger from a scripted teacher into the actor, estimator, normalizers and critic that PPO
+    trains (dhim.algo.imitation). A round is one rollout of ``steps_per_round`` policy steps in
+    every world, then one update on the aggregated dataset.
+
+    The collection env is the task's (the checkpoint is for the task: its config is the training
+    config) with the teacher's command and terrain distribution: ``vx_range_mps`` and
+    ``terrain_types`` / ``max_level`` (on a heightfield: the worlds live on those columns, at
+    levels 0..max_level, no curriculum), where the teacher is reliable.
+    """
+
+    teacher: str = "pronk_fwd"
+    rounds: int = 24
+    #: policy steps per world per round (50 Hz); the rollout is num_envs x steps_per_round samples
+    steps_per_round: int = 250
+    #: the teacher's share of the executed actions in round r (per world and step, drawn at random);
+    #: the last value holds for the later rounds. 1.0: plain behaviour cloning of the teacher's states
+    beta: list[float] = field(default_factory=lambda: [1.0, 0.5, 0.3, 0.15, 0.0])
+    #: the Gaussian's std while the student collects, and stored in the checkpoint (action units)
+    student_std: float = 0.05
+    #: action regression: the Gaussian's mean against the teacher's action, over the aggregate
+    loss: str = "mse"
+    learning_rate: float = 1.0e-3
+    #: gradient steps per round, each on a minibatch drawn at random from the whole aggregate (a
+    #: fixed cost per round; epochs over a growing aggregate would make the run quadratic in rounds)
+    actor_steps: int = 80
+    mini_batch_size: int = 4096
+    #: the estimator's own losses (DHPPO's L_DH, dhim.algo.ppo.train_estimator) over the aggregate
+    estimator_steps: int = 20
+    #: the critic, fitted to the returns (GAE targets, the algo's gamma and lam) of each round's
+    #: rollout under the env's reward: the student's, once beta is 0
+    critic_learning_rate: float = 1.0e-3
+    critic_epochs: int = 8
+    #: the aggregate keeps the newest rounds up to this many samples
+    max_samples: int = 1_000_000
+    save_interval: int = 4
+    #: the teacher's commands (null: the task's)
+    vx_range_mps: list[float] | None = field(default_factory=lambda: [0.0, 0.5])
+    h_cmd_range_m: list[float] | None = None
+    #: the collection's terrain: a terrain preset (configs/terrain/; null: the task's terrain); on a
+    #: heightfield the worlds stay on the ``terrain_types`` columns (null: all) at levels 0..max_level
+    terrain: str | None = "plane"
+    terrain_types: list[str] | None = field(default_factory=lambda: ["pure_flat", "perlin_flat", "smooth_slope"])
+    max_level: int | None = 5
+    #: a sim2real preset for the collection (null: the task's, dr_pd by default): the teacher is
+    #: reliable without the gravity DR and the pushes (docs/imitation.md)
+    sim2real: str | None = "none"
+    #: only measure the teacher in the collection env (one table, nothing written)
+    teacher_only: bool = False
+
+    def beta_at(self, r: int) -> float:
+        return float(self.beta[min(r, len(self.beta) - 1)])
+
+    def validate(self, path: str = "imitation") -> None:
+        if self.teacher not in TEACHERS:
+            raise ConfigError(f"{path}.teacher: {self.teacher!r} is not a scripted pronk ({', '.join(TEACHERS)})")
+        for key in ("rounds", "steps_per_round", "actor_steps", "mini_batch_size", "critic_epochs", "max_samples",
+                    "save_interval"):
+            v = getattr(self, key)
+            if int(v) != v or v < (0 if key == "rounds" else 1):
+                raise ConfigError(f"{path}.{key} must be a positive integer, got {v!r}")
+        if self.estimator_steps < 0:
+            raise ConfigError(f"{path}.estimator_steps must be >= 0, got {self.estimator_steps}")
+        if not self.beta or any(not 0.0 <= b <= 1.0 for b in self.beta):
+            raise ConfigError(f"{path}.beta must be a non-empty list of values in [0, 1], got {self.beta}")
+        if not self.student_std > 0.0:
+            raise ConfigError(f"{path}.student_std must be > 0, got {self.student_std}")
+        if self.loss not in ("mse", "huber"):
+            raise ConfigError(f"{path}.loss must be 'mse' or 'huber', got {self.loss!r}")
+        for key in ("vx_range_mps", "h_cmd_range_m"):
+            r = getattr(self, key)
+            if r is not None and (len(r) != 2 or r[0] > r[1]):
+                raise ConfigError(f"{path}.{key} must be [min, max] with min <= max (or null), got {r}")
+        if self.max_level is not None and self.max_level < 0:
+            raise ConfigError(f"{path}.max_level must be >= 0 (or null), got {self.max_level}")
+        if self.terrain_types is not None and not self.terrain_types:
+            raise ConfigError(f"{path}.terrain_types: name at least one type (or null for the task's)")

@@ -1,0 +1,128 @@
+"""Imitation: the function behind ``dhim-imitate`` (scripts/imitate.py): DAgger from a scripted
+pronk into the policy PPO trains (dhim.algo.imitation), a checkpoint in the training format."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import platform
+import time
+from pathlib import Path
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from dhim.algo.imitation_config import ImitationCfg
+from dhim.config import build_env_cfg, build_runner_cfg, load_preset, terrain_preset
+from dhim.utils.config import ConfigError, from_dict
+
+#: dhim-imitate's default number of worlds on the CPU (num_envs=auto); 4096 on a GPU as train
+CPU_IMITATION_NUM_ENVS = 64
+
+
+def machine_name(device: str) -> str:
+    """The card or the CPU a run is on, for its provenance."""
+    if str(device).startswith("cuda"):
+        return torch.cuda.get_device_name(torch.device(device))
+    return f"cpu: {platform.processor() or platform.machine()}, {os.cpu_count()} cores"
+
+
+def split_config(cfg: DictConfig) -> tuple[DictConfig, ImitationCfg]:
+    """(the training config: everything but ``imitation``, the checkpoint's config; the imitation config)."""
+    if "imitation" not in cfg:
+        raise ConfigError("dhim-imitate needs the imitation group (configs/imitate.yaml)")
+    icfg = from_dict(ImitationCfg, OmegaConf.to_container(cfg.imitation, resolve=True), "imitation")
+    icfg.validate()
+    train_cfg = OmegaConf.create({k: v for k, v in OmegaConf.to_container(cfg, resolve=True).items()
+                                  if k not in ("imitation", "hydra")})
+    return train_cfg, icfg
+
+
+def collection_env_cfg(env_cfg, icfg: ImitationCfg):
+    """The task's EnvCfg with the teacher's command, terrain and sim2real distribution."""
+    from dhim.envs.config import Sim2RealCfg
+
+    r = dataclasses.replace
+    cmd = env_cfg.commands
+    if icfg.vx_range_mps is not None:
+        cmd = r(cmd, vx_range_mps=list(icfg.vx_range_mps), vx_choices_mps=[])
+    if icfg.h_cmd_range_m is not None:
+        cmd = r(cmd, h_cmd_range_m=list(icfg.h_cmd_range_m))
+    env_cfg = r(env_cfg, commands=cmd)
+    if icfg.terrain is not None:
+        try:
+            env_cfg = r(env_cfg, terrain=terrain_preset(icfg.terrain))
+        except ValueError as e:
+            raise ConfigError(f"imitation.terrain: {e}") from e
+    if icfg.sim2real is not None:
+        try:
+            preset = load_preset("sim2real", icfg.sim2real, [f"task.sim.gravity_mps2={env_cfg.sim.gravity_mps2!r}"])
+        except ValueError as e:
+            raise ConfigError(f"imitation.sim2real: {e}") from e
+        env_cfg = r(env_cfg, sim2real=from_dict(Sim2RealCfg, preset, f"imitation.sim2real[{icfg.sim2real}]"))
+    env_cfg.validate()
+    return env_cfg
+
+
+def place_worlds(env, icfg: ImitationCfg) -> None:
+    """On a heightfield: every world on a column of ``terrain_types`` at a level 0..max_level
+    (spread evenly, fixed: no curriculum during imitation)."""
+    cur = env.curriculum
+    if cur is None:
+        return
+    cur.enabled = False
+    names = env.terrain_map.col_type_names()
+    types = icfg.terrain_types or sorted(set(names), key=names.index)
+    cols = [c for c, t in enumerate(names) if t in types]
+    if not cols:
+        raise ConfigError(f"imitation.terrain_types: none of {types} is in the terrain (its types: {sorted(set(names))})")
+    top = cur.num_rows - 1 if icfg.max_level is None else min(int(icfg.max_level), cur.num_rows - 1)
+    n = env.num_envs
+    idx = torch.arange(n, device=env.device)
+    cols_t = torch.tensor(cols, device=env.device)
+    cur.cols.copy_(cols_t[idx % len(cols)])
+    cur.levels.copy_((idx // len(cols)) % (top + 1))
+    env.reset()
+
+
+def imitate(cfg: DictConfig, run_dir: str):
+    """Build the collection env and the models, run DAgger, write model_<k>.pt + config.yaml into
+    ``run_dir`` (nothing with ``imitation.teacher_only``). Returns the ImitationRunner."""
+    from dhim.algo.imitation import ImitationRunner
+    from dhim.envs.lunar_pronk import LunarPronkEnv
+    from dhim.sim.simulator import resolve_device
+    from dhim.train import _require_hfield_fix, config_yaml
+
+    train_cfg, icfg = split_config(cfg)
+    device = resolve_device(str(train_cfg.device))
+    n = train_cfg.num_envs
+    if n in (None, "auto"):
+        n = 4096 if device.startswith("cuda") else CPU_IMITATION_NUM_ENVS
+    train_cfg.num_envs = int(n)
+    train_cfg.device = device
+    env_cfg = collection_env_cfg(build_env_cfg(train_cfg, num_envs=int(n)), icfg)
+    fix = _require_hfield_fix(train_cfg, env_cfg, None)
+    torch.manual_seed(env_cfg.seed)
+    log_dir = None if icfg.teacher_only else str(train_cfg.log_dir) if train_cfg.get("log_dir") else run_dir
+    if log_dir is not None:
+        os.makedirs(log_dir, exist_ok=True)
+        (Path(log_dir) / "config.yaml").write_text(config_yaml(train_cfg, fix))
+        (Path(log_dir) / "imitation.yaml").write_text(OmegaConf.to_yaml(OmegaConf.structured(icfg)))
+    print(f"[dhim] imitation: DAgger from {icfg.teacher}, device {device}, {n} worlds, {icfg.rounds} rounds of "
+          f"{icfg.steps_per_round} steps; collection: terrain {env_cfg.terrain.kind}"
+          f"{'' if icfg.terrain is None else ' (' + icfg.terrain + ')'}, sim2real {env_cfg.sim2real.name}, "
+          f"v_x^cmd {env_cfg.commands.vx_range_mps}, h_cmd {env_cfg.commands.h_cmd_range_m}; "
+          f"student: estimator {train_cfg.estimator.variant}; run dir {log_dir}", flush=True)
+    env = LunarPronkEnv(env_cfg, device=device, episode_extras="accumulate")
+    place_worlds(env, icfg)
+    runner = ImitationRunner(env, build_runner_cfg(train_cfg), icfg, log_dir=log_dir, device=device,
+                             config=OmegaConf.to_container(train_cfg, resolve=True), machine=machine_name(device))
+    if icfg.teacher_only:
+        runner.measure_teacher(icfg.steps_per_round)
+        return runner
+    t0 = time.perf_counter()
+    runner.learn()
+    print(f"[dhim] imitation done: {runner.rounds_done} rounds, {runner.samples_seen} samples, "
+          f"{(time.perf_counter() - t0) / 60:.1f} min; checkpoint {log_dir}/model_{runner.rounds_done}.pt "
+          f"(train.py init={log_dir} fine-tunes it)", flush=True)
+    return runner

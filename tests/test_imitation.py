@@ -1,0 +1,179 @@
+"""Imitation (dhim.algo.imitation, dhim-imitate): DAgger from the scripted pronk into the policy
+PPO trains, on the real env at a few worlds. The checkpoint is the training format (play and
+evaluate load it, train.py init= fine-tunes it), its actor acts as the student did, init= refuses
+what does not fit, and the critic's return targets follow PPO's rule."""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+import torch
+from omegaconf import OmegaConf
+
+from dhim.config import compose
+from dhim.utils.config import ConfigError
+
+TINY_PPO = ["device=cpu", "algo.num_steps_per_env=8", "estimator.num_mini_batches=2", "algo.algorithm.num_mini_batches=2",
+            "algo.algorithm.num_learning_epochs=1", "estimator.num_epochs=1"]
+TINY_DAGGER = ["device=cpu", "num_envs=4", "terrain=plane", "imitation.rounds=3", "imitation.steps_per_round=40",
+               "imitation.beta=[1.0,0.5,0.0]", "imitation.actor_steps=40", "imitation.mini_batch_size=64",
+               "imitation.critic_epochs=2", "imitation.save_interval=2"]
+
+
+@pytest.fixture(scope="module")
+def dagger(tmp_path_factory):
+    """A tiny DAgger run (4 worlds, 3 rounds of 40 steps) and its run dir."""
+    from dhim.imitate import imitate
+
+    run = tmp_path_factory.mktemp("imitation")
+    cfg = compose([*TINY_DAGGER, f"log_dir={run}"], config_name="imitate")
+    torch.manual_seed(0)
+    runner = imitate(cfg, str(run))
+    return runner, run
+
+
+def test_dagger_fits_the_teachers_actions_and_writes_a_training_checkpoint(dagger):
+    from dhim.checkpoint import find_checkpoint, load_checkpoint
+    from dhim.config import check_top_level
+    from dhim.inference import build_actor
+
+    runner, run = dagger
+    hist = runner.history
+    assert [h["round"] for h in hist] == [1, 2, 3] and [h["beta"] for h in hist] == [1.0, 0.5, 0.0]
+    assert hist[-1]["samples"] == 3 * 4 * 40  # the aggregate keeps every round
+    assert hist[0]["teacher_share"] == 1.0 and hist[-1]["teacher_share"] == 0.0
+    # the student's mean on the aggregate is far closer to the teacher's labels than an untrained actor's
+    alg = runner.alg
+    obs, labels = alg.data["obs"].flatten(0, 1), alg.data["labels"].flatten(0, 1)
+    fresh = build_actor(compose(["device=cpu"]), runner.env.get_observations(), 12)
+    fresh.obs_normalizer.load_state_dict(alg.student.obs_normalizer.state_dict())
+    fresh.estimator.load_state_dict(alg.student.estimator.state_dict())
+    with torch.no_grad():
+        trained_mse = float((alg.student(obs) - labels).square().mean())
+        fresh_mse = float((fresh(obs) - labels).square().mean())
+    assert trained_mse < 0.3 * fresh_mse, (trained_mse, fresh_mse)
+    assert hist[-1]["behavior"] < hist[0]["behavior"]
+    # the estimator and the critic were trained with their own losses
+    assert {"est_reg", "est_total", "mse_h", "value"} <= set(hist[-1])
+    # the training format: model_<k>.pt (every save_interval and the last) + config.yaml, the task's config
+    assert sorted(p.name for p in run.glob("model_*.pt")) == ["model_2.pt", "model_3.pt"]
+    assert (run / "config.yaml").is_file() and (run / "imitation.yaml").is_file()
+    ck = load_checkpoint(find_checkpoint(str(run)))
+    check_top_level(OmegaConf.create(ck["config"]))  # a training config: train/play/evaluate take it
+    assert "imitation" not in ck["config"] and ck["config"]["estimator"]["variant"] == "dual"
+    prov = ck["provenance"]
+    assert prov["method"] == "imitation" and prov["teacher"] == "pronk_fwd" and prov["rounds"] == 3
+    assert prov["samples_seen"] == 480 and prov["minutes"] > 0 and prov["machine"].startswith("cpu")
+    # the std is set small and stored
+    assert torch.allclose(ck["actor_state_dict"]["distribution.std_param"], torch.full((12,), 0.05))
+
+
+def test_the_students_actions_are_the_loaded_policys_after_save_and_load(dagger):
+    from dhim.inference import load_policy
+
+    runner, run = dagger
+    pol = load_policy(str(run), device="cpu", num_envs=4, terrain="plane")
+    obs = runner.env.get_observations()
+    student = runner.alg.get_policy()
+    student.eval()
+    with torch.no_grad():
+        expected = student(obs)
+    got = pol.act(obs)
+    assert torch.allclose(got, expected, atol=1e-6)
+    assert pol.iteration == 0  # no PPO iteration yet
+
+
+def test_evaluate_reads_the_imitation_checkpoint(dagger):
+    from dhim.eval.evaluate import EvalSpec, evaluate_checkpoint
+
+    _, run = dagger
+    res = evaluate_checkpoint(str(run), EvalSpec(episodes=1, speeds=(0.5,), terrain="plane", device="cpu",
+                                                 episode_length_s=0.5))
+    assert res["episodes"] == 1 and res["iteration"] == 0
+
+
+def test_init_fine_tunes_it_as_a_new_run_with_the_policy_held_for_k_iterations(dagger, tmp_path):
+    from dhim.checkpoint import find_checkpoint, load_checkpoint
+    from dhim.train import train
+
+    _, run = dagger
+    src = load_checkpoint(find_checkpoint(str(run)))
+    out = tmp_path / "ft"
+    cfg = compose([f"init={run}", "init_std=0.3", "init_freeze_actor=1", "num_envs=4", "max_iterations=1",
+                   "terrain=plane", *TINY_PPO, f"log_dir={out}"])
+    runner = train(cfg, str(tmp_path / "hydra"), [f"init={run}", "init_std=0.3", "init_freeze_actor=1"])
+    assert runner.current_learning_iteration == 1  # a new run: iteration 0 -> 1, not the imitation's rounds
+    ck = torch.load(out / "model_1.pt", weights_only=False)
+    actor, critic = ck["actor_state_dict"], ck["critic_state_dict"]
+    # held fixed for the 1 iteration: the MLP, the o_t normalizer and the estimator exactly as imitated
+    for k, v in src["actor_state_dict"].items():
+        if k != "distribution.std_param":
+            assert torch.equal(actor[k], v), k
+    assert torch.allclose(actor["distribution.std_param"], torch.full((12,), 0.3))
+    # ... while the critic learned
+    assert any(not torch.equal(critic[k], v) for k, v in src["critic_state_dict"].items() if k.startswith("mlp."))
+    prov = ck["provenance"]
+    assert prov["method"] == "ppo" and prov["init_provenance"]["method"] == "imitation" and prov["init_std"] == 0.3
+    with pytest.raises(ConfigError, match="init= starts a new run"):
+        train(compose([f"resume={out}", f"init={run}"]), str(tmp_path / "h2"), [f"resume={out}", f"init={run}"])
+
+
+@pytest.mark.parametrize("edit, needle", [
+    (lambda sd: sd.__setitem__("mlp.6.bias", torch.zeros(11)), "the action size"),
+    (lambda sd: sd.__setitem__("obs_normalizer._mean", torch.zeros(1, 44)), "the observation layout"),
+    (lambda sd: [sd.pop(k) for k in list(sd) if k.startswith("estimator.")], "another model"),
+])
+def test_init_refuses_a_checkpoint_that_does_not_fit(dagger, tmp_path, edit, needle):
+    from dhim.checkpoint import find_checkpoint, load_checkpoint
+    from dhim.train import train
+
+    _, run = dagger
+    ck = copy.deepcopy(load_checkpoint(find_checkpoint(str(run))))
+    edit(ck["actor_state_dict"])
+    bad = tmp_path / "bad.pt"
+    torch.save(ck, bad)
+    cfg = compose([f"init={bad}", "num_envs=4", "max_iterations=1", "terrain=plane", *TINY_PPO,
+                   f"log_dir={tmp_path / 'ft'}"])
+    with pytest.raises(ConfigError, match=needle) as e:
+        train(cfg, str(tmp_path / "hydra"), [f"init={bad}"])
+    assert f"init={bad}" in str(e.value)
+    assert not list((tmp_path / "ft").glob("model_*.pt"))
+
+
+def test_the_critics_targets_follow_ppos_rule():
+    """GAE by hand on 3 steps: a time-out bootstraps with γ·V(s), a termination does not."""
+    from dhim.algo.imitation import gae_returns
+
+    g, lam = 0.9, 0.5
+    rewards = torch.tensor([[1.0], [2.0], [3.0]])
+    values = torch.tensor([[0.5], [1.0], [2.0]])
+    last = torch.tensor([4.0])
+    for done_at, time_out in ((None, False), (1, False), (1, True)):
+        dones = torch.zeros(3, 1)
+        tos = torch.zeros(3, 1, dtype=torch.bool)
+        if done_at is not None:
+            dones[done_at] = 1.0
+            tos[done_at] = time_out
+        r = rewards + g * values * tos.float()
+        adv, exp = torch.zeros(1), torch.zeros(3, 1)
+        for t in (2, 1, 0):
+            nxt = last if t == 2 else values[t + 1]
+            nd = 1.0 - dones[t]
+            delta = r[t] + nd * g * nxt - values[t]
+            adv = delta + nd * g * lam * adv
+            exp[t] = adv + values[t]
+        got = gae_returns(rewards, dones, tos, values, last, g, lam)
+        assert torch.allclose(got, exp)
+    # by hand, no done: delta_2 = 3 + 0.9*4 - 2 = 4.6, return_2 = 6.6
+    assert torch.isclose(gae_returns(rewards, torch.zeros(3, 1), torch.zeros(3, 1, dtype=torch.bool), values, last,
+                                     g, lam)[2], torch.tensor([6.6])).all()
+
+
+def test_bad_imitation_keys_fail_naming_them():
+    from dhim.imitate import split_config
+
+    for ov, needle in (("imitation.teacher=stand", "imitation.teacher"), ("imitation.beta=[1.5]", "imitation.beta"),
+                       ("imitation.student_std=0", "imitation.student_std")):
+        with pytest.raises(ConfigError, match=needle.replace(".", r"\.")):
+            split_config(compose([ov], config_name="imitate"))
