@@ -55,7 +55,11 @@ def test_every_command_lives_in_dhim_cli_under_its_own_name():
     assert not list(ROOT.glob("dhim/*/cli.py"))
 
 
-@pytest.mark.parametrize("name", sorted(n for n in ENTRY_POINTS if n != "dhim-train"))
+#: the Hydra apps (their command line is Hydra's: no argparse --help of ours)
+HYDRA_APPS = ("dhim-train", "dhim-imitate")
+
+
+@pytest.mark.parametrize("name", sorted(n for n in ENTRY_POINTS if n not in HYDRA_APPS))
 def test_each_command_answers_help(name):
     mod, fn = _target(ENTRY_POINTS[name])
     out = io.StringIO()
@@ -71,6 +75,14 @@ def test_the_train_command_runs_as_script_and_module_main():
         r = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True, timeout=120, check=False)
         assert r.returncode == 0, r.stderr[-2000:]
         assert "name: pd" in r.stdout and "variant: dual" in r.stdout
+
+
+def test_the_imitate_command_composes_the_training_config_and_its_own_group():
+    """dhim-imitate is a Hydra app on configs/imitate.yaml: the training config plus ``imitation``."""
+    r = subprocess.run([sys.executable, "scripts/imitate.py", "--cfg", "job", "imitation.rounds=2", "sim2real=pd"],
+                       cwd=ROOT, capture_output=True, text=True, timeout=120, check=False)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "rounds: 2" in r.stdout and "teacher: pronk_fwd" in r.stdout and "name: pd" in r.stdout
 
 
 def test_overrides_are_one_dotlist_syntax():
