@@ -126,6 +126,32 @@ def load_preset(group: str, name: str, overrides: list[str] | None = None) -> di
     return OmegaConf.to_container(compose([f"{group}={name}", *(overrides or [])])[group], resolve=True)
 
 
+def _flat(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def reward_preset(reward: RewardCfg) -> str:
+    """The reward preset (configs/reward/) a reward config is: the option whose RewardCfg equals
+    it; else the nearest one with the keys that differ (``phase, changed: scales.peak``). Read from
+    the config itself, so it is right for a resumed run's saved config and outside the Hydra app."""
+    mine = _flat(to_dict(reward))
+    diffs = {}
+    for name in group_options("reward"):
+        theirs = _flat(to_dict(from_dict(RewardCfg, load_preset("reward", name), f"reward[{name}]")))
+        diffs[name] = sorted(k for k in mine.keys() | theirs.keys() if mine.get(k, _MISSING) != theirs.get(k, _MISSING))
+    name = min(diffs, key=lambda n: (len(diffs[n]), n != "phase"))
+    return name if not diffs[name] else f"{name}, changed: {', '.join(diffs[name])}"
+
+
+_MISSING = object()
+
+
 def terrain_preset(name: str) -> TerrainCfg:
     """The TerrainCfg of terrain preset ``name`` (configs/terrain/<name>.yaml)."""
     return from_dict(TerrainCfg, load_preset("terrain", name), f"terrain[{name}]")

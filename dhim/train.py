@@ -22,7 +22,7 @@ from dhim.checkpoint import (  # noqa: F401  (re-exported: dhim.train.load_check
     find_checkpoint,
     load_checkpoint,
 )
-from dhim.config import build_env_cfg, build_runner_cfg, resolve_device_and_envs
+from dhim.config import build_env_cfg, build_runner_cfg, resolve_device_and_envs, reward_preset
 from dhim.utils.config import to_dict
 
 
@@ -350,7 +350,7 @@ def train(cfg: DictConfig, run_dir: str, overrides: list[str] | None = None) -> 
         os.makedirs(log_dir, exist_ok=True)
         (Path(log_dir) / "config.yaml").write_text(config_yaml(cfg, fix))
     print(f"[dhim] device {device}, {num_envs} envs, terrain {env_cfg.terrain.kind}, "
-          f"estimator {cfg.estimator.variant}, reward {'phase' if env_cfg.reward.gated else 'no_phase'}, "
+          f"estimator {cfg.estimator.variant}, reward {reward_preset(env_cfg.reward)}, "
           f"sim2real {env_cfg.sim2real.name}; run dir {log_dir}", flush=True)
     print(f"[dhim] {fix.describe()}", flush=True)
     env = LunarPronkEnv(env_cfg, device=device, episode_extras="accumulate")

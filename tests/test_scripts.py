@@ -31,6 +31,7 @@ def trained(tmp_path_factory) -> Path:
     d = tmp_path_factory.mktemp("run") / "run"
     r = run("scripts/train.py", "task=lunar_pronk", *TINY, "max_iterations=2", f"hydra.run.dir={d}")
     assert "it 2/2" in r.stdout
+    assert "reward phase, " in r.stdout  # the banner names the reward preset
     return d
 
 
@@ -113,6 +114,30 @@ def test_bad_input_fails_at_once_naming_it(args, needle, tmp_path):
             timeout=120)
     assert r.returncode != 0
     assert needle in r.stdout + r.stderr
+
+
+def test_the_banner_names_the_reward_preset(tmp_path):
+    """reward=paper (the issue: the banner said "reward phase", from reward.gated alone); the
+    config.yaml it writes is the paper's reward."""
+    d = tmp_path / "run"
+    r = run("scripts/train.py", "reward=paper", *TINY, "max_iterations=0", f"hydra.run.dir={d}", timeout=300)
+    assert "reward paper, " in r.stdout and "nothing to do" in r.stdout, r.stdout[-2000:]
+    import yaml
+
+    saved = yaml.safe_load((d / "config.yaml").read_text())
+    assert set(saved["reward"]["scales"]) == {"velocity", "regularization", "peak", "takeoff", "flight", "land"}
+
+
+def test_reward_preset_is_read_from_the_config():
+    from dhim.config import build_env_cfg, compose, reward_preset
+
+    def name(*ov):
+        return reward_preset(build_env_cfg(compose([*ov, "device=cpu"]), num_envs=1).reward)
+
+    assert name() == "phase" and name("reward=no_phase") == "no_phase" and name("reward=paper") == "paper"
+    assert name("reward.gated=false") == "no_phase"  # the same reward is the same preset
+    assert name("reward=paper", "reward.w_f=2") == "paper, changed: w_f"
+    assert name("reward.scales.peak=20") == "phase, changed: scales.peak"
 
 
 def test_incompatible_checkpoint_is_refused(tmp_path):
