@@ -8,6 +8,7 @@ defaults:
   - sim2real: dr_pd          # none | dr | pd | dr_pd (paper Table II)
   - estimator: dual          # dual | short_only | long_only | none (paper Table I)
   - algo: ppo                # rsl-rl runner dict (PPO + estimator training)
+  - override hydra/job_logging: stdout  # no <run dir>/train.log (it stayed empty: dhim logs by print)
   - _self_
 
 num_envs: auto        # auto: 4096 on a GPU; 16 on the CPU (with a warning)
@@ -20,9 +21,15 @@ log_dir: null         # null: the Hydra run dir
 time_limit_min: null  # stop (with a checkpoint) after this many minutes of training; resume= continues
 allow_unfixed_hfield: false  # train on a heightfield even when dhim's mujoco-warp fix is refused (dhim/sim/mjw_fixes.py)
 
+# The run dir: a new runs/<date>_<estimator>_<reward>_<sim2real>/, or, with resume=<run dir>, that
+# run's own dir (dhim.config.run_dir). .hydra/ (the command line of the run) is written for a new
+# run only: a resume leaves the continued run's as it was. No train.log (hydra/job_logging above):
+# the progress lines go to stdout, the metrics to TensorBoard. A command refused before training
+# leaves no run dir behind (dhim/cli/train.py).
 hydra:
   run:
-    dir: runs/${now:%Y-%m-%d_%H-%M-%S}_${hydra:runtime.choices.estimator}_${hydra:runtime.choices.reward}_${hydra:runtime.choices.sim2real}
+    dir: ${dhim.run_dir:${resume},runs/${now:%Y-%m-%d_%H-%M-%S}_${hydra:runtime.choices.estimator}_${hydra:runtime.choices.reward}_${hydra:runtime.choices.sim2real}}
+  output_subdir: ${dhim.output_subdir:${resume}}
   sweep:
     dir: multirun/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}_${hydra:runtime.choices.estimator}_${hydra:runtime.choices.reward}_${hydra:runtime.choices.sim2real}_${hydra:runtime.choices.terrain}_seed${seed}

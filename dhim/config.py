@@ -79,6 +79,20 @@ def schema_nodes() -> dict[str, dict]:
 def register_resolvers() -> None:
     """The OmegaConf resolvers DERIVED's interpolations call (done at import, with the schemas)."""
     OmegaConf.register_new_resolver("dhim.gravity_dr_range", lambda g: gravity_dr_range(float(g)), replace=True)
+    OmegaConf.register_new_resolver("dhim.run_dir", run_dir, replace=True)
+    OmegaConf.register_new_resolver("dhim.output_subdir", lambda resume: None if resume else ".hydra", replace=True)
+
+
+def run_dir(resume: str | None, fresh: str) -> str:
+    """The Hydra run dir of ``dhim-train`` (configs/config.yaml ``hydra.run.dir``): the run being
+    continued when ``resume`` is a run dir (a resume writes into the run it continues; nothing new
+    is created), else ``fresh`` (a new run, or a resume from a checkpoint file, which continues in a
+    run dir of its own)."""
+    from pathlib import Path
+
+    if resume is not None and Path(str(resume)).is_dir():
+        return str(resume)
+    return fresh
 
 
 def register_schemas() -> None:

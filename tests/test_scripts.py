@@ -37,6 +37,8 @@ def trained(tmp_path_factory) -> Path:
 
 def test_train_writes_config_events_and_checkpoints(trained):
     assert (trained / "config.yaml").is_file()
+    assert (trained / ".hydra" / "overrides.yaml").is_file()  # the command line of a new run
+    assert not (trained / "train.log").exists()  # it used to be created, and stay empty
     assert glob.glob(str(trained / "events.out.tfevents.*"))
     assert (trained / "model_1.pt").is_file() and (trained / "model_2.pt").is_file()
     ck = torch.load(trained / "model_2.pt", weights_only=False)
@@ -53,20 +55,38 @@ def test_train_writes_config_events_and_checkpoints(trained):
     assert any(t.startswith("Loss/mse_") for t in tags)
 
 
+def _tree(d: Path) -> dict[str, tuple[int, int]]:
+    return {str(p.relative_to(d)): (p.stat().st_size, p.stat().st_mtime_ns) for p in sorted(d.rglob("*"))}
+
+
 def test_resume_continues_from_the_next_iteration_with_the_same_config(trained, tmp_path):
+    """With the default run dir (the command run from a fresh folder, as in the Quick start): a
+    resume writes into the run it continues and leaves its .hydra/ as it was; a refused resume
+    writes nothing at all."""
     import shutil
 
-    d = tmp_path / "resumed"
+    d, cwd = tmp_path / "resumed", tmp_path / "cwd"
     shutil.copytree(trained, d)
+    cwd.mkdir()
     (d / "model_2.pt").unlink()  # "stopped" after iteration 1
-    r = run("scripts/train.py", f"resume={d}", "max_iterations=3", "device=cpu", f"hydra.run.dir={tmp_path / 'h'}")
+    hydra_before = _tree(d / ".hydra")
+    r = run(str(ROOT / "scripts/train.py"), f"resume={d}", "max_iterations=3", "device=cpu", cwd=cwd)
     assert "resumed" in r.stdout and "1 iterations done" in r.stdout
     assert "it 2/3" in r.stdout and "it 3/3" in r.stdout and "it 1/3" not in r.stdout
+    assert f"run dir {d}" in r.stdout and "reward phase, " in r.stdout
     ck = torch.load(d / "model_3.pt", weights_only=False)
     assert ck["iter"] == 3 and ck["config"]["estimator"]["variant"] == "dual"
-    # a different config on resume is refused, naming the key
-    r = run("scripts/train.py", f"resume={d}", "estimator=long_only", f"hydra.run.dir={tmp_path / 'h2'}", check=False)
+    assert not list(cwd.rglob("*")), list(cwd.rglob("*"))  # no new run dir
+    assert _tree(d / ".hydra") == hydra_before and not (d / "train.log").exists()
+    # a different config on resume is refused, naming the key, and writes nothing
+    before = _tree(d)
+    r = run(str(ROOT / "scripts/train.py"), f"resume={d}", "estimator=long_only", cwd=cwd, check=False)
     assert r.returncode != 0 and "estimator" in (r.stdout + r.stderr)
+    # so is one from a checkpoint file (which would continue in a new run dir)
+    r = run(str(ROOT / "scripts/train.py"), f"resume={d / 'model_3.pt'}", "seed=5", cwd=cwd, check=False)
+    assert r.returncode != 0 and "seed" in (r.stdout + r.stderr)
+    assert _tree(d) == before
+    assert not [p for p in cwd.rglob("*") if p.is_file() or any(p.iterdir())], list(cwd.rglob("*"))
 
 
 def test_multirun_makes_one_run_dir_per_value(tmp_path):
@@ -110,10 +130,12 @@ def test_evaluate_prints_table_one_for_two_checkpoints(trained, tmp_path):
     (["resume=/nonexistent/run"], "/nonexistent/run"),  # missing checkpoint
 ])
 def test_bad_input_fails_at_once_naming_it(args, needle, tmp_path):
-    r = run("scripts/train.py", "num_envs=2", "device=cpu", *args, f"hydra.run.dir={tmp_path}", check=False,
+    d = tmp_path / "run"
+    r = run("scripts/train.py", "num_envs=2", "device=cpu", *args, f"hydra.run.dir={d}", check=False,
             timeout=120)
     assert r.returncode != 0
     assert needle in r.stdout + r.stderr
+    assert not d.exists()  # a refused command leaves no run dir behind
 
 
 def test_the_banner_names_the_reward_preset(tmp_path):
