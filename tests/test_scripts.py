@@ -4,6 +4,7 @@ and bad input. Tiny: a few envs, 1-2 iterations."""
 from __future__ import annotations
 
 import glob
+import json
 import os
 import subprocess
 import sys
@@ -99,12 +100,37 @@ def test_multirun_makes_one_run_dir_per_value(tmp_path):
         assert (tmp_path / x / "model_1.pt").is_file()
 
 
+def strict_json(text: str):
+    """json.loads as a strict reader (jq, JavaScript) does it: a bare NaN / Infinity is an error."""
+    def refuse(token):
+        raise ValueError(f"not JSON: {token}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def test_strict_json_writes_null_for_what_is_not_a_number():
+    import numpy as np
+
+    from dhim.utils import jsonio
+
+    text = jsonio.dumps({"a": float("nan"), "b": [np.float32(np.inf), 1.5], "c": torch.tensor(2.0), "d": np.int64(3)})
+    assert strict_json(text) == {"a": None, "b": [None, 1.5], "c": 2.0, "d": 3}
+    with pytest.raises(ValueError):
+        strict_json(json.dumps({"a": float("nan")}))  # what Python's json writes, and the test's reader refuses
+
+
 def test_play_writes_video_plot_and_metrics(trained, tmp_path):
     r = run("scripts/play.py", "--checkpoint", str(trained), "--steps", "60", "--num-envs", "2",
             "--device", "cpu", "--out", str(tmp_path))
     png = tmp_path / "estimation.png"
     assert png.is_file() and png.stat().st_size > 10_000
     assert "[play] metrics:" in r.stdout
+    # metrics.json (and the printed line) are JSON to a strict reader: no jump, no landing SR: null
+    line = strict_json(next(x for x in r.stdout.splitlines() if x.startswith("[play] metrics: "))[16:])
+    saved = strict_json((tmp_path / "metrics.json").read_text())
+    assert saved == line and saved["steps"] == 60
+    if saved["jumps"] == 0:
+        assert saved["Landing SR (%)"] is None and saved["Height Err. (m)"] is None
     mp4 = tmp_path / "play.mp4"
     if "video skipped: no offscreen OpenGL" in r.stdout:
         pytest.skip("no offscreen GL on this machine: video not checked (PNG and metrics were)")

@@ -20,7 +20,7 @@ import pytest
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from test_scripts import TINY, run  # noqa: E402
+from test_scripts import TINY, run, strict_json  # noqa: E402
 
 from dhim.sim.model import JOINT_NAMES  # noqa: E402
 
@@ -249,13 +249,13 @@ def test_sim2sim_script_prints_play_metrics_and_writes_a_video(exported, tmp_pat
             "--episodes", "2", "--video", str(mp4), "--fps", "5", "--width", "160", "--height", "120",
             "--out", str(out), timeout=300)
     line = next(x for x in r.stdout.splitlines() if x.startswith("[sim2sim] metrics: "))
-    m = json.loads(line.removeprefix("[sim2sim] metrics: ").replace("NaN", "null"))
+    m = strict_json(line.removeprefix("[sim2sim] metrics: "))  # NaN would be an error: null
     for k in ("v_z MSE", "v_x MSE", "v_y MSE", "h MSE", "jumps", "landings", "Landing SR (%)", "Height Err. (m)",
               "falls", "episodes finished", "Survival (s)"):
         assert k in m, k
     assert m["steps"] <= 100 and m["episodes finished"] == 2 and 0 < m["Survival (s)"] <= 1.0
     assert 0 < m["h MSE"] < 1.0  # scored against the true CoM height: finite, not zero
-    assert json.loads(out.read_text().replace("NaN", "null"))["steps"] == m["steps"]
+    assert strict_json(out.read_text()) == m  # --out: the same, as JSON a strict reader takes
     if "video skipped" in r.stdout:
         pytest.skip("no offscreen GL on this machine: video not checked (metrics were)")
     assert mp4.is_file() and mp4.stat().st_size > 1000

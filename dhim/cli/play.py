@@ -10,10 +10,11 @@ EGL), OSMesa otherwise; with no offscreen GL the video is skipped and the output
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
+
+from dhim.utils import jsonio
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -113,8 +114,8 @@ def main(argv: list[str] | None = None) -> int:
         **landing_summary(jumps, succ, err),
         "sim wall time (s)": round(sim_s, 1),
     })
-    print("[play] metrics: " + json.dumps(summary, default=float))
-    (out / "metrics.json").write_text(json.dumps(summary, indent=2, default=float))
+    print("[play] metrics: " + jsonio.dumps(summary, default=float))  # NaN (nothing measured) as null
+    (out / "metrics.json").write_text(jsonio.dumps(summary, indent=2, default=float) + "\n")
     return 0
 
 

@@ -18,10 +18,11 @@ same state and prints how far they drift apart (one JSON line).
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
+
+from dhim.utils import jsonio
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -101,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
     summary = {"engine": "mujoco (C) " + __import__("mujoco").__version__,
                "terrain": args.terrain or rt.spec["terrain"]["kind"], "speed": args.speed,
                "h_cmd": res.h_cmd, **summary}
-    print("[sim2sim] metrics: " + json.dumps(summary, default=float))
+    print("[sim2sim] metrics: " + jsonio.dumps(summary, default=float))  # NaN (nothing measured) as null
     if args.out:
         write_metrics(summary, args.out)
     return 0
@@ -119,9 +120,9 @@ def _compare(p: argparse.ArgumentParser, args) -> int:
     seconds = 2.0 if args.seconds is None else args.seconds
     r = compare_open_loop(spec, seconds, args.pattern, args.terrain or "plane")
     r.pop("series")
-    print("[sim2sim] open-loop divergence (MuJoCo-Warp CPU vs C MuJoCo): " + json.dumps(r))
+    print("[sim2sim] open-loop divergence (MuJoCo-Warp CPU vs C MuJoCo): " + jsonio.dumps(r))
     if args.out:
-        Path(args.out).write_text(json.dumps(r, indent=2) + "\n")
+        Path(args.out).write_text(jsonio.dumps(r, indent=2) + "\n")
     return 0
 
 

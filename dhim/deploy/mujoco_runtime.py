@@ -16,7 +16,6 @@ the history ring, the jump rule, roll/pitch and the spawn height, dhim/envs/{his
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from dataclasses import dataclass, field
@@ -479,4 +478,6 @@ def load(policy: str | Path, terrain: str | None = None, foot_friction: float | 
 
 
 def write_metrics(summary: dict, path: str | Path) -> None:
-    Path(path).write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    from dhim.utils import jsonio
+
+    Path(path).write_text(jsonio.dumps(summary, indent=2, default=float) + "\n")  # NaN as null: JSON
