@@ -183,7 +183,10 @@ def test_bench_profile_prints_one_line_per_part_of_the_iteration(capsys):
     from dhim.cli.bench import main
 
     assert main(["--mode", "ppo", "--profile", "--num-envs", "4", "--terrain", "plane", "--iterations", "1"]) == 0
-    rows = [json.loads(line) for line in capsys.readouterr().out.splitlines() if line.startswith("{")]
+    out, err = capsys.readouterr()
+    # stdout is JSON lines and nothing else (rsl-rl's model printout, the progress lines: stderr)
+    rows = [json.loads(line, parse_constant=lambda c: pytest.fail(f"not JSON: {c}")) for line in out.splitlines()]
+    assert "Actor Model:" in err and "it 1/1 | " in err, err[-2000:]  # what else was printed went to stderr
     head, parts = rows[0], {r["part"]: r for r in rows[1:]}
     assert head["mode"] == "ppo" and "error" not in head, head
     assert head["update_host_syncs"] <= 4 and "cpu" in head["update_sync_check"]  # 86 before issue 23

@@ -1,4 +1,6 @@
-"""Throughput benchmarks. One JSON line per configuration, on stdout.
+"""Throughput benchmarks. One JSON line per configuration, on stdout; nothing else goes there
+(rsl-rl's model printout, the runner's progress lines, warp's messages: stderr), so
+``dhim-bench ... > rows.jsonl`` is JSON lines.
 
   dhim-bench --num-envs 1024 4096 8192 --terrain plane rough curriculum --mode physics env policy ppo
   (or python scripts/bench.py ...)   [--sim cone=pyramidal impratio=1 ...: SimCfg keys, key=value]
@@ -33,12 +35,15 @@ mode ("error"); on the CPU, the torch calls of three steps that would synchronis
 from __future__ import annotations
 
 import argparse
-import json
+import contextlib
+import sys
 import time
 import warnings
 
 import numpy as np
 import torch
+
+from dhim.utils import jsonio
 
 
 def _sync(device: str) -> None:
@@ -270,7 +275,19 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"--sim: {e}")
     from dhim.sim.simulator import resolve_device
 
-    args.device = resolve_device(args.device)
+    out = sys.stdout  # the JSON lines; everything else printed while benchmarking goes to stderr
+
+    def emit(row: dict) -> None:
+        print(jsonio.dumps(row), file=out, flush=True)
+
+    with contextlib.redirect_stdout(sys.stderr):
+        args.device = resolve_device(args.device)
+        _run(args, emit)
+    return 0
+
+
+def _run(args, emit) -> None:
+    """Every (mode, terrain, num_envs) row, passed to ``emit``; an error becomes its row."""
     for mode in args.mode:
         for terrain in dict.fromkeys(task_terrain(mode, t) for t in args.terrain):  # in order, once each
             for n in args.num_envs:
@@ -288,10 +305,9 @@ def main(argv: list[str] | None = None) -> int:
                 profile = res.pop("profile", [])
                 where = {"terrain": terrain, "num_envs": n, "card": _card(args.device), "sim": args.sim or []}
                 res.update({"mode": mode, **where}, **_gpu_mem(args.device))
-                print(json.dumps(res), flush=True)
+                emit(res)
                 for part in profile:
-                    print(json.dumps({"mode": "ppo_profile", **part, **where}), flush=True)
-    return 0
+                    emit({"mode": "ppo_profile", **part, **where})
 
 
 if __name__ == "__main__":
