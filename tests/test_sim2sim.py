@@ -79,6 +79,22 @@ def test_export_writes_one_onnx_and_a_json_that_describes_the_training_env(expor
     assert not any("calf" in g for g in s["robot"]["termination_geoms"])
 
 
+def test_export_writes_into_the_run_dir_by_default_and_quietly(exported, tmp_path):
+    """Without --out the files go into the checkpoint's run dir, not the folder it was run from
+    (the repo root in the Quick start, where they were not git-ignored); torch's exporter's four
+    "torchvision is not installed" warnings are not shown."""
+    import shutil
+
+    run_dir, cwd = tmp_path / "run", tmp_path / "cwd"
+    shutil.copytree(exported.run, run_dir)
+    cwd.mkdir()
+    r = run(str(Path(__file__).resolve().parents[1] / "scripts/export.py"), "--checkpoint", str(run_dir / "model_1.pt"),
+            cwd=cwd)
+    assert (run_dir / "policy.onnx").is_file() and (run_dir / "policy.json").is_file()
+    assert not list(cwd.iterdir())
+    assert "torchvision" not in r.stdout + r.stderr, r.stderr[-2000:]
+
+
 def test_export_refuses_missing_and_foreign_checkpoints(tmp_path):
     r = run("scripts/export.py", "--checkpoint", str(tmp_path / "nope"), check=False, timeout=120)
     assert r.returncode != 0 and "checkpoint not found" in r.stderr

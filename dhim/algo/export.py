@@ -9,7 +9,9 @@ The batch dimension is dynamic.
 
 from __future__ import annotations
 
+import contextlib
 import inspect
+import logging
 import os
 import warnings
 
@@ -17,6 +19,20 @@ import torch
 import torch.nn as nn
 
 OPSET_VERSION = 18
+
+
+@contextlib.contextmanager
+def _dropping(logger: logging.Logger, text: str):
+    """Drop ``logger``'s records that contain ``text`` for the duration (torch's exporter warns,
+    once per torchvision op, that torchvision is not installed: we export no torchvision op)."""
+    def keep(record: logging.LogRecord) -> bool:
+        return text not in record.getMessage()
+
+    logger.addFilter(keep)
+    try:
+        yield
+    finally:
+        logger.removeFilter(keep)
 
 
 def export_onnx(actor: nn.Module, path: str | os.PathLike, verbose: bool = False) -> str:
@@ -37,7 +53,8 @@ def export_onnx(actor: nn.Module, path: str | os.PathLike, verbose: bool = False
     side_file = path + ".data"
     if os.path.exists(side_file):
         os.remove(side_file)
-    with warnings.catch_warnings():
+    registration = logging.getLogger("torch.onnx._internal.exporter._registration")
+    with warnings.catch_warnings(), _dropping(registration, "torchvision is not installed"):
         warnings.simplefilter("ignore")
         with torch.no_grad():
             torch.onnx.export(

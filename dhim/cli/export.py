@@ -2,6 +2,8 @@
 
   dhim-export --checkpoint runs/<run>[/model_1500.pt] [--out policy.onnx]
 
+Without --out: runs/<run>/policy.onnx (and policy.json), in the checkpoint's folder.
+
 policy.onnx: inputs obs (B, 45), short_hist (B, 270), long_hist (B, 675); outputs actions
 (B, 12) and estimates (B, 4: v_x, v_y, v_z, h) — or obs -> actions for estimator=none.
 policy.json: joint order, nominal pose, action scale/clip, PD gains, torque limit, observation
@@ -19,11 +21,12 @@ from pathlib import Path
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--checkpoint", required=True, help="a run dir (its latest model_*.pt) or a model_*.pt")
-    p.add_argument("--out", default="policy.onnx", help="ONNX file to write; the JSON goes beside it (.json)")
+    p.add_argument("--out", help="ONNX file to write; the JSON goes beside it (.json). "
+                   "Default: policy.onnx in the checkpoint's folder (the run dir)")
     args = p.parse_args(argv)
     if not Path(args.checkpoint).exists():
         p.error(f"checkpoint not found: {args.checkpoint}")
-    if not args.out.endswith(".onnx"):
+    if args.out is not None and not args.out.endswith(".onnx"):
         p.error(f"--out must end in .onnx, got {args.out}")
 
     from dhim.deploy.spec import export_policy

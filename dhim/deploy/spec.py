@@ -198,9 +198,17 @@ def check_spec(spec: dict, where: str = "policy.json") -> None:
             raise PolicySpecError(f"{where}: history.{k} needs len and stride >= 1")
 
 
-def export_policy(checkpoint: str, out: str | Path = "policy.onnx") -> tuple[Path, Path]:
+def default_export_path(checkpoint: str | Path) -> Path:
+    """Where ``dhim-export`` writes without ``--out``: ``policy.onnx`` in the run dir (the
+    checkpoint's dir, or the folder of a checkpoint file), not the current folder."""
+    p = Path(checkpoint)
+    return (p if p.is_dir() else p.parent) / "policy.onnx"
+
+
+def export_policy(checkpoint: str, out: str | Path | None = None) -> tuple[Path, Path]:
     """Checkpoint (a run dir or a model_*.pt) -> ``out`` (one self-contained ONNX file: actor,
-    normalizer and estimators) and ``out`` with suffix .json beside it. Returns both paths."""
+    normalizer and estimators; default: ``default_export_path``) and ``out`` with suffix .json
+    beside it. Returns both paths."""
     import contextlib
     import io
 
@@ -212,7 +220,7 @@ def export_policy(checkpoint: str, out: str | Path = "policy.onnx") -> tuple[Pat
 
     ckpt_path = find_checkpoint(checkpoint)
     ck = load_checkpoint(ckpt_path)  # clear errors for a missing or foreign file, before any simulator
-    out = Path(out)
+    out = default_export_path(checkpoint) if out is None else Path(out)
     if out.suffix != ".onnx":
         raise ValueError(f"--out must end in .onnx, got {out}")
     # the actor is loaded the way play/evaluate load it (same shape checks); the terrain does not
