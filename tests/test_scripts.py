@@ -137,6 +137,18 @@ def test_play_writes_video_plot_and_metrics(trained, tmp_path):
     assert mp4.is_file() and mp4.stat().st_size > 1000
 
 
+def test_plot_training_says_which_panels_have_no_data_yet(trained, tmp_path):
+    from dhim.cli.plot_training import PANELS, load_scalars
+
+    r = run("scripts/plot_training.py", "--run", str(trained), "--out", str(tmp_path / "c.png"),
+            "--csv", str(tmp_path / "s.csv"))
+    assert (tmp_path / "c.png").stat().st_size > 10_000 and (tmp_path / "s.csv").is_file()
+    missing = [tag for tag, _ in PANELS if tag not in load_scalars(str(trained))]
+    assert missing, "a 2-iteration run has panels without data (no episode ended)"
+    line = next(x for x in r.stdout.splitlines() if x.startswith("no data yet"))
+    assert f"{len(missing)} of {len(PANELS)} panels" in line and all(f"({t})" in line for t in missing)
+
+
 def test_evaluate_prints_table_one_for_two_checkpoints(trained, tmp_path):
     r = run("scripts/evaluate.py", "--checkpoint", str(trained / "model_1.pt"), str(trained / "model_2.pt"),
             "--labels", "first", "second", "--episodes", "1", "--speeds", "0.3", "0.7",

@@ -3,8 +3,9 @@
   dhim-plot-training --run runs/<run dir> [--out curve.png] [--csv scalars.csv]
 
 Plots, per iteration: mean return, jumps per episode, peak-height error, landing success,
-survival, terrain level, and PPO's learning rate with the KLs it follows. ``--csv`` also
-writes every scalar of the run, one row per iteration.
+survival, terrain level, and PPO's learning rate with the KLs it follows; a panel whose scalar
+the run has not logged yet (a short run: no episode ended, no jump) says "no data yet", and the
+command lists them. ``--csv`` also writes every scalar of the run, one row per iteration.
 """
 
 from __future__ import annotations
@@ -53,11 +54,12 @@ def main(argv: list[str] | None = None) -> int:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(2, 4, figsize=(15, 6))
+    empty = []
     for ax, (tag, label) in zip(axes.ravel(), PANELS):
         pts = s.get(tag, [])
         if pts:
             x, y = zip(*pts)
-            ax.plot(x, y, lw=0.8)
+            ax.plot(x, y, lw=0.8, label="PPO's update" if tag == "Loss/kl_ppo" else None)
             if tag == "Loss/learning_rate":
                 ax.set_yscale("log")
             if tag == "Loss/kl_ppo" and "Loss/kl_estimator" in s:
@@ -65,6 +67,10 @@ def main(argv: list[str] | None = None) -> int:
                 ax.plot(xe, ye, lw=0.8, label="estimator's update")
                 ax.set_yscale("log")
                 ax.legend(fontsize=7)
+        else:  # e.g. no episode has ended yet, or no jump: say so rather than leave it blank
+            empty.append(f"{label} ({tag})")
+            ax.text(0.5, 0.5, f"no data yet\n({tag})", transform=ax.transAxes, ha="center", va="center",
+                    fontsize=8, color="0.4")
         ax.set_title(label, fontsize=9)
         ax.set_xlabel("iteration", fontsize=8)
         ax.grid(alpha=0.3)
@@ -72,6 +78,8 @@ def main(argv: list[str] | None = None) -> int:
     fig.tight_layout()
     fig.savefig(args.out, dpi=110)
     print(f"wrote {args.out}")
+    if empty:
+        print(f"no data yet for {len(empty)} of {len(PANELS)} panels: {', '.join(empty)}")
     if args.csv:
         tags = sorted(s)
         steps = sorted({st for t in tags for st, _ in s[t] if not t.endswith("/time")})
