@@ -96,3 +96,26 @@ def test_the_matrix_set_option_uses_it_and_refuses_a_bad_item(capsys):
 
     cfg = load_matrix_cfg(None, parse_overrides(["suspension.pulley_friction_n=0", "protocol.start_rows=[1]"]))
     assert cfg.suspension.pulley_friction_n == 0.0 and cfg.protocol.start_rows == [1]
+
+
+def test_the_quick_start_commands_are_typed_as_they_run():
+    """Each README Quick start command runs as written: an existing script, and no ``[optional]``
+    brackets (``reward_check.py [reward=no_phase]`` typed as shown is a Hydra parse error); the
+    options it passes are the script's (argparse ones answer in --help)."""
+    text = (ROOT / "README.md").read_text()
+    block = text.split("## Quick start", 1)[1].split("```bash", 1)[1].split("```", 1)[0]
+    commands = [ln.split("#", 1)[0].strip() for ln in block.splitlines() if ln.startswith("python scripts/")]
+    assert len(commands) >= 15
+    for cmd in commands:
+        assert "[" not in cmd and "]" not in cmd, cmd
+        script = cmd.split()[1]
+        assert (ROOT / script).is_file(), cmd
+        name = Path(script).stem.replace("_", "-")
+        if name == "train":
+            continue
+        mod, fn = _target(ENTRY_POINTS[f"dhim-{name}"])
+        out = io.StringIO()
+        with contextlib.redirect_stdout(out), pytest.raises(SystemExit):
+            getattr(mod, fn)(["--help"])
+        for opt in (w for w in cmd.split() if w.startswith("--")):
+            assert opt in out.getvalue(), (cmd, opt)
