@@ -17,18 +17,18 @@ seed: 1
 device: auto          # auto | cpu | cuda | cuda:N
 resume: null          # a run dir or a model_*.pt to continue from (same config)
 save_interval: 50     # checkpoint every N iterations (and at the end)
-log_dir: null         # null: the Hydra run dir
+log_dir: null         # the run dir (null: runs/<date>_..., or the resumed run's)
 time_limit_min: null  # stop (with a checkpoint) after this many minutes of training; resume= continues
 allow_unfixed_hfield: false  # train on a heightfield even when dhim's mujoco-warp fix is refused (dhim/sim/mjw_fixes.py)
 
-# The run dir: a new runs/<date>_<estimator>_<reward>_<sim2real>/, or, with resume=<run dir>, that
-# run's own dir (dhim.config.run_dir). .hydra/ (the command line of the run) is written for a new
+# The run dir: log_dir if set; else a new runs/<date>_<estimator>_<reward>_<sim2real>/, or, with
+# resume=<run dir>, that run's own dir (dhim.config.run_dir). .hydra/ (the command line of the run) is written for a new
 # run only: a resume leaves the continued run's as it was. No train.log (hydra/job_logging above):
 # the progress lines go to stdout, the metrics to TensorBoard. A command refused before training
 # leaves no run dir behind (dhim/cli/train.py).
 hydra:
   run:
-    dir: ${dhim.run_dir:${resume},runs/${now:%Y-%m-%d_%H-%M-%S}_${hydra:runtime.choices.estimator}_${hydra:runtime.choices.reward}_${hydra:runtime.choices.sim2real}}
+    dir: ${dhim.run_dir:${resume},${log_dir},runs/${now:%Y-%m-%d_%H-%M-%S}_${hydra:runtime.choices.estimator}_${hydra:runtime.choices.reward}_${hydra:runtime.choices.sim2real}}
   output_subdir: ${dhim.output_subdir:${resume}}
   sweep:
     dir: multirun/${now:%Y-%m-%d_%H-%M-%S}

@@ -83,13 +83,16 @@ def register_resolvers() -> None:
     OmegaConf.register_new_resolver("dhim.output_subdir", lambda resume: None if resume else ".hydra", replace=True)
 
 
-def run_dir(resume: str | None, fresh: str) -> str:
-    """The Hydra run dir of ``dhim-train`` (configs/config.yaml ``hydra.run.dir``): the run being
-    continued when ``resume`` is a run dir (a resume writes into the run it continues; nothing new
-    is created), else ``fresh`` (a new run, or a resume from a checkpoint file, which continues in a
-    run dir of its own)."""
+def run_dir(resume: str | None, log_dir: str | None, fresh: str) -> str:
+    """The Hydra run dir of ``dhim-train`` (configs/config.yaml ``hydra.run.dir``), the dir
+    dhim.train.train writes to: ``log_dir`` when set; else the run being continued when ``resume``
+    is a run dir (a resume writes into the run it continues; nothing new is created); else
+    ``fresh`` (a new run, or a resume from a checkpoint file, which continues in a run dir of its
+    own)."""
     from pathlib import Path
 
+    if log_dir is not None:
+        return str(log_dir)
     if resume is not None and Path(str(resume)).is_dir():
         return str(resume)
     return fresh

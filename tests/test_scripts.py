@@ -178,10 +178,14 @@ def test_bad_input_fails_at_once_naming_it(args, needle, tmp_path):
 
 def test_the_banner_names_the_reward_preset(tmp_path):
     """reward=paper (the issue: the banner said "reward phase", from reward.gated alone); the
-    config.yaml it writes is the paper's reward."""
-    d = tmp_path / "run"
-    r = run("scripts/train.py", "reward=paper", *TINY, "max_iterations=0", f"hydra.run.dir={d}", timeout=300)
+    config.yaml it writes is the paper's reward. With log_dir= everything goes there (.hydra/ too),
+    no run dir under runs/ beside it."""
+    d, cwd = tmp_path / "run", tmp_path / "cwd"
+    cwd.mkdir()
+    r = run(str(ROOT / "scripts/train.py"), "reward=paper", *TINY, "max_iterations=0", f"log_dir={d}", cwd=cwd,
+            timeout=300)
     assert "reward paper, " in r.stdout and "nothing to do" in r.stdout, r.stdout[-2000:]
+    assert (d / ".hydra" / "overrides.yaml").is_file() and not list(cwd.iterdir())
     import yaml
 
     saved = yaml.safe_load((d / "config.yaml").read_text())

@@ -27,7 +27,7 @@ def main(cfg: DictConfig) -> None:
     try:
         train(cfg, str(out), list(hc.overrides.task))
     except BaseException:
-        if not (cfg.resume and Path(str(cfg.resume)).resolve() == out.resolve()):  # never the continued run
+        if not (cfg.resume and Path(str(cfg.resume)).resolve() == out.resolve()):  # never the continued run's
             _remove_if_stray(out, hc.output_subdir)
         raise
 
