@@ -82,6 +82,23 @@ def schema_nodes() -> dict[str, dict]:
 def register_resolvers() -> None:
     """The OmegaConf resolvers DERIVED's interpolations call (done at import, with the schemas)."""
     OmegaConf.register_new_resolver("dhim.gravity_dr_range", lambda g: gravity_dr_range(float(g)), replace=True)
+    OmegaConf.register_new_resolver("dhim.run_dir", run_dir, replace=True)
+    OmegaConf.register_new_resolver("dhim.output_subdir", lambda resume: None if resume else ".hydra", replace=True)
+
+
+def run_dir(resume: str | None, log_dir: str | None, fresh: str) -> str:
+    """The Hydra run dir of ``dhim-train`` (configs/config.yaml ``hydra.run.dir``), the dir
+    dhim.train.train writes to: ``log_dir`` when set; else the run being continued when ``resume``
+    is a run dir (a resume writes into the run it continues; nothing new is created); else
+    ``fresh`` (a new run, or a resume from a checkpoint file, which continues in a run dir of its
+    own)."""
+    from pathlib import Path
+
+    if log_dir is not None:
+        return str(log_dir)
+    if resume is not None and Path(str(resume)).is_dir():
+        return str(resume)
+    return fresh
 
 
 def register_schemas() -> None:
@@ -128,6 +145,32 @@ def load_preset(group: str, name: str, overrides: list[str] | None = None) -> di
     if name not in options:
         raise ConfigError(f"unknown {group} preset {name!r} (options: {', '.join(options)})")
     return OmegaConf.to_container(compose([f"{group}={name}", *(overrides or [])])[group], resolve=True)
+
+
+def _flat(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def reward_preset(reward: RewardCfg) -> str:
+    """The reward preset (configs/reward/) a reward config is: the option whose RewardCfg equals
+    it; else the nearest one with the keys that differ (``phase, changed: scales.peak``). Read from
+    the config itself, so it is right for a resumed run's saved config and outside the Hydra app."""
+    mine = _flat(to_dict(reward))
+    diffs = {}
+    for name in group_options("reward"):
+        theirs = _flat(to_dict(from_dict(RewardCfg, load_preset("reward", name), f"reward[{name}]")))
+        diffs[name] = sorted(k for k in mine.keys() | theirs.keys() if mine.get(k, _MISSING) != theirs.get(k, _MISSING))
+    name = min(diffs, key=lambda n: (len(diffs[n]), n != "phase"))
+    return name if not diffs[name] else f"{name}, changed: {', '.join(diffs[name])}"
+
+
+_MISSING = object()
 
 
 def terrain_preset(name: str) -> TerrainCfg:

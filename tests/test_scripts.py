@@ -4,6 +4,7 @@ and bad input. Tiny: a few envs, 1-2 iterations."""
 from __future__ import annotations
 
 import glob
+import json
 import os
 import subprocess
 import sys
@@ -31,11 +32,14 @@ def trained(tmp_path_factory) -> Path:
     d = tmp_path_factory.mktemp("run") / "run"
     r = run("scripts/train.py", "task=lunar_pronk", *TINY, "max_iterations=2", f"hydra.run.dir={d}")
     assert "it 2/2" in r.stdout
+    assert "reward phase, " in r.stdout  # the banner names the reward preset
     return d
 
 
 def test_train_writes_config_events_and_checkpoints(trained):
     assert (trained / "config.yaml").is_file()
+    assert (trained / ".hydra" / "overrides.yaml").is_file()  # the command line of a new run
+    assert not (trained / "train.log").exists()  # it used to be created, and stay empty
     assert glob.glob(str(trained / "events.out.tfevents.*"))
     assert (trained / "model_1.pt").is_file() and (trained / "model_2.pt").is_file()
     ck = torch.load(trained / "model_2.pt", weights_only=False)
@@ -52,20 +56,38 @@ def test_train_writes_config_events_and_checkpoints(trained):
     assert any(t.startswith("Loss/mse_") for t in tags)
 
 
+def _tree(d: Path) -> dict[str, tuple[int, int]]:
+    return {str(p.relative_to(d)): (p.stat().st_size, p.stat().st_mtime_ns) for p in sorted(d.rglob("*"))}
+
+
 def test_resume_continues_from_the_next_iteration_with_the_same_config(trained, tmp_path):
+    """With the default run dir (the command run from a fresh folder, as in the Quick start): a
+    resume writes into the run it continues and leaves its .hydra/ as it was; a refused resume
+    writes nothing at all."""
     import shutil
 
-    d = tmp_path / "resumed"
+    d, cwd = tmp_path / "resumed", tmp_path / "cwd"
     shutil.copytree(trained, d)
+    cwd.mkdir()
     (d / "model_2.pt").unlink()  # "stopped" after iteration 1
-    r = run("scripts/train.py", f"resume={d}", "max_iterations=3", "device=cpu", f"hydra.run.dir={tmp_path / 'h'}")
+    hydra_before = _tree(d / ".hydra")
+    r = run(str(ROOT / "scripts/train.py"), f"resume={d}", "max_iterations=3", "device=cpu", cwd=cwd)
     assert "resumed" in r.stdout and "1 iterations done" in r.stdout
     assert "it 2/3" in r.stdout and "it 3/3" in r.stdout and "it 1/3" not in r.stdout
+    assert f"run dir {d}" in r.stdout and "reward phase, " in r.stdout
     ck = torch.load(d / "model_3.pt", weights_only=False)
     assert ck["iter"] == 3 and ck["config"]["estimator"]["variant"] == "dual"
-    # a different config on resume is refused, naming the key
-    r = run("scripts/train.py", f"resume={d}", "estimator=long_only", f"hydra.run.dir={tmp_path / 'h2'}", check=False)
+    assert not list(cwd.rglob("*")), list(cwd.rglob("*"))  # no new run dir
+    assert _tree(d / ".hydra") == hydra_before and not (d / "train.log").exists()
+    # a different config on resume is refused, naming the key, and writes nothing
+    before = _tree(d)
+    r = run(str(ROOT / "scripts/train.py"), f"resume={d}", "estimator=long_only", cwd=cwd, check=False)
     assert r.returncode != 0 and "estimator" in (r.stdout + r.stderr)
+    # so is one from a checkpoint file (which would continue in a new run dir)
+    r = run(str(ROOT / "scripts/train.py"), f"resume={d / 'model_3.pt'}", "seed=5", cwd=cwd, check=False)
+    assert r.returncode != 0 and "seed" in (r.stdout + r.stderr)
+    assert _tree(d) == before
+    assert not [p for p in cwd.rglob("*") if p.is_file() or any(p.iterdir())], list(cwd.rglob("*"))
 
 
 def test_multirun_makes_one_run_dir_per_value(tmp_path):
@@ -78,16 +100,53 @@ def test_multirun_makes_one_run_dir_per_value(tmp_path):
         assert (tmp_path / x / "model_1.pt").is_file()
 
 
+def strict_json(text: str):
+    """json.loads as a strict reader (jq, JavaScript) does it: a bare NaN / Infinity is an error."""
+    def refuse(token):
+        raise ValueError(f"not JSON: {token}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def test_strict_json_writes_null_for_what_is_not_a_number():
+    import numpy as np
+
+    from dhim.utils import jsonio
+
+    text = jsonio.dumps({"a": float("nan"), "b": [np.float32(np.inf), 1.5], "c": torch.tensor(2.0), "d": np.int64(3)})
+    assert strict_json(text) == {"a": None, "b": [None, 1.5], "c": 2.0, "d": 3}
+    with pytest.raises(ValueError):
+        strict_json(json.dumps({"a": float("nan")}))  # what Python's json writes, and the test's reader refuses
+
+
 def test_play_writes_video_plot_and_metrics(trained, tmp_path):
     r = run("scripts/play.py", "--checkpoint", str(trained), "--steps", "60", "--num-envs", "2",
             "--device", "cpu", "--out", str(tmp_path))
     png = tmp_path / "estimation.png"
     assert png.is_file() and png.stat().st_size > 10_000
     assert "[play] metrics:" in r.stdout
+    # metrics.json (and the printed line) are JSON to a strict reader: no jump, no landing SR: null
+    line = strict_json(next(x for x in r.stdout.splitlines() if x.startswith("[play] metrics: "))[16:])
+    saved = strict_json((tmp_path / "metrics.json").read_text())
+    assert saved == line and saved["steps"] == 60
+    if saved["jumps"] == 0:
+        assert saved["Landing SR (%)"] is None and saved["Height Err. (m)"] is None
     mp4 = tmp_path / "play.mp4"
     if "video skipped: no offscreen OpenGL" in r.stdout:
         pytest.skip("no offscreen GL on this machine: video not checked (PNG and metrics were)")
     assert mp4.is_file() and mp4.stat().st_size > 1000
+
+
+def test_plot_training_says_which_panels_have_no_data_yet(trained, tmp_path):
+    from dhim.cli.plot_training import PANELS, load_scalars
+
+    r = run("scripts/plot_training.py", "--run", str(trained), "--out", str(tmp_path / "c.png"),
+            "--csv", str(tmp_path / "s.csv"))
+    assert (tmp_path / "c.png").stat().st_size > 10_000 and (tmp_path / "s.csv").is_file()
+    missing = [tag for tag, _ in PANELS if tag not in load_scalars(str(trained))]
+    assert missing, "a 2-iteration run has panels without data (no episode ended)"
+    line = next(x for x in r.stdout.splitlines() if x.startswith("no data yet"))
+    assert f"{len(missing)} of {len(PANELS)} panels" in line and all(f"({t})" in line for t in missing)
 
 
 def test_evaluate_prints_table_one_for_two_checkpoints(trained, tmp_path):
@@ -109,10 +168,40 @@ def test_evaluate_prints_table_one_for_two_checkpoints(trained, tmp_path):
     (["resume=/nonexistent/run"], "/nonexistent/run"),  # missing checkpoint
 ])
 def test_bad_input_fails_at_once_naming_it(args, needle, tmp_path):
-    r = run("scripts/train.py", "num_envs=2", "device=cpu", *args, f"hydra.run.dir={tmp_path}", check=False,
+    d = tmp_path / "run"
+    r = run("scripts/train.py", "num_envs=2", "device=cpu", *args, f"hydra.run.dir={d}", check=False,
             timeout=120)
     assert r.returncode != 0
     assert needle in r.stdout + r.stderr
+    assert not d.exists()  # a refused command leaves no run dir behind
+
+
+def test_the_banner_names_the_reward_preset(tmp_path):
+    """reward=paper (the issue: the banner said "reward phase", from reward.gated alone); the
+    config.yaml it writes is the paper's reward. With log_dir= everything goes there (.hydra/ too),
+    no run dir under runs/ beside it."""
+    d, cwd = tmp_path / "run", tmp_path / "cwd"
+    cwd.mkdir()
+    r = run(str(ROOT / "scripts/train.py"), "reward=paper", *TINY, "max_iterations=0", f"log_dir={d}", cwd=cwd,
+            timeout=300)
+    assert "reward paper, " in r.stdout and "nothing to do" in r.stdout, r.stdout[-2000:]
+    assert (d / ".hydra" / "overrides.yaml").is_file() and not list(cwd.iterdir())
+    import yaml
+
+    saved = yaml.safe_load((d / "config.yaml").read_text())
+    assert set(saved["reward"]["scales"]) == {"velocity", "regularization", "peak", "takeoff", "flight", "land"}
+
+
+def test_reward_preset_is_read_from_the_config():
+    from dhim.config import build_env_cfg, compose, reward_preset
+
+    def name(*ov):
+        return reward_preset(build_env_cfg(compose([*ov, "device=cpu"]), num_envs=1).reward)
+
+    assert name() == "phase" and name("reward=no_phase") == "no_phase" and name("reward=paper") == "paper"
+    assert name("reward.gated=false") == "no_phase"  # the same reward is the same preset
+    assert name("reward=paper", "reward.w_f=2") == "paper, changed: w_f"
+    assert name("reward.scales.peak=20") == "phase, changed: scales.peak"
 
 
 def test_incompatible_checkpoint_is_refused(tmp_path):
