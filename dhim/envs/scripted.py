@@ -15,7 +15,7 @@ They live beside the env, below the algorithm, because two layers use them: the 
   rises above h_thr with the hind feet on the ground (the paper's G alone calls that a
   flight); now and then the push throws it off the ground altogether;
 - ``pronk``: a feedback-timed pronk: on touchdown crouch, then extend all legs at once, hold the
-  nominal pose through the flight; the push-off follows h_cmd: its extension starts from a
+  nominal pose through the flight (still on the ground 0.2 s after a push-off: crouch and push again); the push-off follows h_cmd: its extension starts from a
   calibrated guess for h_cmd and is corrected after every landing by the apex error;
 - ``pronk_fwd``: the same pronk, travelling at v_x^cmd: during the push-off the thighs lean back
   (the feet push backwards, the ground reaction tilts forward) by a lean that starts from a guess
@@ -64,6 +64,9 @@ LEAN_PER_MPS, LEAN_GAIN, LEAN_MAX, LEAN_FRONT = 0.8, 0.3, 0.6, 1.2
 #: landings of a travelling pronk build up roll over the cycles; a term in the roll angle itself
 #: did not help)
 PITCH_SHIFT_GAIN, PITCH_SHIFT_MAX, ROLL_KD = 0.1, 0.3, 0.2
+#: the pronks: policy steps on the ground after the push-off's end before the cycle restarts (a
+#: push that did not lift off; in the teacher's own pronk a flight starts within 2-3 steps)
+RETRY_STEPS = 10
 
 
 def push_for_h_cmd(h_cmd: torch.Tensor) -> torch.Tensor:
@@ -87,13 +90,17 @@ class ScriptedController:
     world's v_x^cmd (LEAN_PER_MPS), corrected after every landing."""
 
     def __init__(self, env, behaviours: list[str], push: float | None = None, stand_s: float = 0.5,
-                 rear_scale: float = 1.6):
+                 rear_scale: float = 1.6, adapt: bool = True):
         bad = sorted(set(behaviours) - set(BEHAVIOURS))
         if bad:
             raise ValueError(f"unknown behaviour {bad[0]!r} (known: {', '.join(BEHAVIOURS)})")
         if len(behaviours) != env.num_envs:
             raise ValueError(f"{len(behaviours)} behaviours for {env.num_envs} worlds")
         self.env = env
+        #: correct the push-off (apex error), the lean (cycle speed) and its front/rear shift (touchdown
+        #: pitch) after every landing; False: each is a function of the commands alone (a teacher whose
+        #: action the student can tell from what it observes, without the corrections' hidden state)
+        self.adapt = bool(adapt)
         dev = env.device
         self.kind = torch.tensor([BEHAVIOURS.index(b) for b in behaviours], device=dev)
         self.scale = 1.0 / env.cfg.action_scale
@@ -152,7 +159,7 @@ class ScriptedController:
 
     def __call__(self) -> torch.Tensor:
         env, n = self.env, self.env.num_envs
-        if self.follow_h_cmd:  # a jump landed at the last step: correct the push-off by its apex error
+        if self.follow_h_cmd and self.adapt:  # a jump landed at the last step: correct the push-off by its apex error
             err = env.h_cmd - env.apex_h
             self.push = torch.where(env.last_jump_ended, (self.push + PUSH_GAIN * err).clamp(0.3, 1.3), self.push)
         # pronk_fwd: a jump landed at the last step: the mean forward speed since the landing before
@@ -163,23 +170,29 @@ class ScriptedController:
         forward = torch.stack([yaw.cos(), yaw.sin()], -1)
         v = ((env.base_pos[:, :2] - self.cycle_xy) * forward).sum(-1) / (self.cycle_steps.float() * env.dt)
         cycle = jump & self.landed
-        self.lean = torch.where(cycle, (self.lean + LEAN_GAIN * (env.vx_cmd - v)).clamp(-LEAN_MAX, LEAN_MAX), self.lean)
+        self.lean = torch.where(cycle & self.adapt, (self.lean + LEAN_GAIN * (env.vx_cmd - v)).clamp(-LEAN_MAX, LEAN_MAX), self.lean)
         shift = (self.pitch_shift - PITCH_SHIFT_GAIN * env.pitch).clamp(-PITCH_SHIFT_MAX, PITCH_SHIFT_MAX)
-        self.pitch_shift = torch.where(jump, shift, self.pitch_shift)
+        self.pitch_shift = torch.where(jump & self.adapt, shift, self.pitch_shift)
         self.cycle_xy = torch.where(jump.unsqueeze(-1), env.base_pos[:, :2], self.cycle_xy)
         self.cycle_steps = torch.where(jump, torch.zeros_like(self.cycle_steps), self.cycle_steps)
         self.landed = self.landed | jump
         contact = env.foot_contact.any(-1)
         # pronk: a touchdown after >= 5 airborne steps restarts the crouch/extend cycle
         touchdown = contact & (self.airborne >= 5)
+        # still on the ground RETRY_STEPS after a push-off: no flight came of it; crouch and push again
+        # (a policy that imitates this teacher must learn to recover a missed jump, not to stand)
+        retry = contact & (self.since_touchdown >= self.crouch_steps + self.extend_steps + RETRY_STEPS)
         self.airborne = torch.where(contact, torch.zeros_like(self.airborne), self.airborne + 1)
-        self.since_touchdown = torch.where(touchdown, torch.zeros_like(self.since_touchdown), self.since_touchdown + 1)
+        self.since_touchdown = torch.where(touchdown | retry, torch.zeros_like(self.since_touchdown),
+                                           self.since_touchdown + 1)
         k = self.since_touchdown.unsqueeze(-1)
         p = self.push.unsqueeze(-1)
         extend = p.clamp(min=0.6) * self.extend_unit
         crouch = (p / 0.6).clamp(max=1.0) * self.crouch
         crouching = (k >= 0) & (k < self.crouch_steps)
         pushing = (k >= self.crouch_steps) & (k < self.crouch_steps + self.extend_steps)
+        #: (N,) whether this step's action is a pronk's push-off (imitation weighs these rare steps up)
+        self.pushing_now = pushing.squeeze(-1)
         zero = torch.zeros_like(self.crouch)
         pronk = torch.where(crouching, crouch, torch.where(pushing, extend, zero))
         # pronk_fwd: + the lean (shifted front to rear) in the push-off, + the roll damper in stance
