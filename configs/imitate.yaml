@@ -13,7 +13,8 @@ num_envs: auto        # auto: 4096 on a GPU; 64 on the CPU (imitation's CPU defa
 
 hydra:
   run:
-    dir: runs/${now:%Y-%m-%d_%H-%M-%S}_imitation_${imitation.teacher}_${hydra:runtime.choices.estimator}
+    dir: ${dhim.run_dir:null,${log_dir},runs/${now:%Y-%m-%d_%H-%M-%S}_imitation_${imitation.teacher}_${hydra:runtime.choices.estimator}}
+  output_subdir: .hydra
   sweep:
     dir: multirun/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}_imitation_${imitation.teacher}_${hydra:runtime.choices.estimator}_seed${seed}

@@ -123,7 +123,7 @@ def test_the_quick_start_commands_are_typed_as_they_run():
         script = cmd.split()[1]
         assert (ROOT / script).is_file(), cmd
         name = Path(script).stem.replace("_", "-")
-        if name == "train":
+        if f"dhim-{name}" in HYDRA_APPS:  # Hydra's command line (key=value), composed by other tests
             continue
         mod, fn = _target(ENTRY_POINTS[f"dhim-{name}"])
         out = io.StringIO()

@@ -43,6 +43,9 @@ def test_dagger_fits_the_teachers_actions_and_writes_a_training_checkpoint(dagge
     assert [h["round"] for h in hist] == [1, 2, 3] and [h["beta"] for h in hist] == [1.0, 0.5, 0.0]
     assert hist[-1]["samples"] == 3 * 4 * 40  # the aggregate keeps every round
     assert hist[0]["teacher_share"] == 1.0 and hist[-1]["teacher_share"] == 0.0
+    # the teacher's push-off steps weigh push_weight in the behaviour loss, the others 1
+    w = runner.alg.data["weights"]
+    assert set(w.unique().tolist()) == {1.0, runner.icfg.push_weight}
     # the student's mean on the aggregate is far closer to the teacher's labels than an untrained actor's
     alg = runner.alg
     obs, labels = alg.data["obs"].flatten(0, 1), alg.data["labels"].flatten(0, 1)
@@ -177,3 +180,56 @@ def test_bad_imitation_keys_fail_naming_them():
                        ("imitation.student_std=0", "imitation.student_std")):
         with pytest.raises(ConfigError, match=needle.replace(".", r"\.")):
             split_config(compose([ov], config_name="imitate"))
+
+
+# ------------------------------------------------------------------ the teacher
+def _teacher_env(num_envs: int, *overrides: str):
+    from dhim.config import build_env_cfg
+    from dhim.envs.lunar_pronk import LunarPronkEnv
+
+    cfg = compose(["terrain=plane", "device=cpu", "sim2real=none", "task.obs.noise.enabled=false",
+                   "task.commands.vx_range_mps=[0.4,0.4]", "task.commands.h_cmd_range_m=[0.575,0.575]",
+                   "task.spawn.air_fraction=0.0", "task.spawn.xy_noise_m=0.0", *overrides])
+    return LunarPronkEnv(build_env_cfg(cfg, num_envs=num_envs), device="cpu", episode_extras="accumulate")
+
+
+def test_a_teacher_that_missed_its_jump_crouches_and_pushes_again():
+    """Still on the ground RETRY_STEPS after the push-off: the cycle restarts (a crouch), where the
+    teacher used to hold the nominal pose for ever (DAgger then taught the student to stand)."""
+    from dhim.envs.scripted import RETRY_STEPS, ScriptedController
+
+    env = _teacher_env(2, "task.spawn.random_yaw=false")
+    for _ in range(40):  # settle from the spawn's clearance onto the feet
+        env.step(torch.zeros(2, 12))
+    ctrl = ScriptedController(env, ["pronk_fwd", "pronk_fwd"])
+    ctrl.reset(torch.ones(2, dtype=torch.bool))
+    assert env.foot_contact.any(-1).all()  # standing
+    after_push = ctrl.crouch_steps + ctrl.extend_steps
+    ctrl.since_touchdown[:] = torch.tensor([after_push + RETRY_STEPS, after_push + RETRY_STEPS - 1])
+    a = ctrl()
+    assert ctrl.since_touchdown.tolist() == [0, after_push + RETRY_STEPS]
+    crouch = (ctrl.push[0] / 0.6).clamp(max=1.0) * ctrl.crouch
+    assert torch.allclose(a[0], crouch, atol=0.05)  # (+ the stance's roll damper, ~0 when standing still)
+    assert a[1].abs().max() < 0.2  # the other world holds the nominal pose (the retry is not due yet)
+
+
+def test_pronk_fwd_travels_along_its_heading_whatever_its_yaw():
+    """The cycle speed that corrects the lean is measured along the heading: with the task's random
+    yaw the travelling pronk goes at v_x^cmd in the direction it faces (it measured world x before)."""
+    from dhim.envs.math_utils import heading
+    from dhim.envs.scripted import ScriptedController
+
+    env = _teacher_env(4, "task.spawn.random_yaw=true", "seed=3")
+    ctrl = ScriptedController(env, ["pronk_fwd"] * 4)
+    ctrl.reset(torch.ones(4, dtype=torch.bool))
+    yaw0 = heading(env.base_quat).clone()
+    assert (yaw0.sin().abs() > 0.3).sum() >= 2  # some worlds face well away from world x
+    xy0 = env.base_pos[:, :2].clone()
+    steps = 400
+    with torch.inference_mode():
+        for _ in range(steps):
+            _, _, dones, _ = env.step(ctrl())
+            assert not dones.any()
+    d = env.base_pos[:, :2] - xy0
+    along = (d * torch.stack([yaw0.cos(), yaw0.sin()], -1)).sum(-1) / (steps * env.dt)
+    assert ((along - 0.4).abs() < 0.15).all(), along  # the standing start included, as the grid's speed test

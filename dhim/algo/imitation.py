@@ -52,12 +52,12 @@ class ScriptedTeacher(nn.Module):
 
     is_recurrent = False
 
-    def __init__(self, env, behaviour: str = "pronk_fwd") -> None:
+    def __init__(self, env, behaviour: str = "pronk_fwd", adapt: bool = True) -> None:
         super().__init__()
         from dhim.envs.scripted import ScriptedController
 
         self.behaviour = behaviour
-        self.controller = ScriptedController(env, [behaviour] * env.num_envs)
+        self.controller = ScriptedController(env, [behaviour] * env.num_envs, adapt=adapt)
         self.controller.reset(torch.ones(env.num_envs, dtype=torch.bool, device=env.device))
 
     def forward(self, obs: TensorDict | None = None) -> torch.Tensor:
@@ -109,8 +109,10 @@ class DHDAgger(Distillation):
         n, t = storage.num_envs, storage.num_transitions_per_env
         self.time_outs = torch.zeros(t, n, dtype=torch.bool, device=device)
         self.teacher_acted = torch.zeros(t, n, dtype=torch.bool, device=device)
+        #: per sample, its weight in the behaviour loss: push_weight on the teacher's push-off steps
+        self.weights = torch.ones(t, n, device=device)
         self.last_obs: TensorDict | None = None
-        #: the aggregate: rounds stacked along time, [T_total, N] (obs, labels, dones, per-branch future masks)
+        #: the aggregate: rounds stacked along time, [T_total, N] (obs, labels, dones, loss weights)
         self.data: dict | None = None
         set_action_std(self._raw_student, cfg.student_std)
 
@@ -123,6 +125,9 @@ class DHDAgger(Distillation):
         use_teacher = torch.rand(student.shape[0], device=self.device, generator=self.generator) < self.beta
         actions = torch.where(use_teacher.unsqueeze(-1), teacher, student)
         self.teacher_acted[self.storage.step] = use_teacher
+        pushing = self._raw_teacher.controller.pushing_now  # the teacher's push-off steps weigh push_weight
+        self.weights[self.storage.step] = torch.where(pushing, torch.full_like(self.weights[0], self.cfg.push_weight),
+                                                      torch.ones_like(self.weights[0]))
         self.transition.actions = actions
         self.transition.privileged_actions = teacher
         self.transition.observations = obs
@@ -142,7 +147,7 @@ class DHDAgger(Distillation):
         ``max_samples``); returns the aggregate's size in samples."""
         st = self.storage
         block = {"obs": st.observations.clone(), "labels": st.privileged_actions.clone(),
-                 "dones": st.dones.squeeze(-1).clone()}
+                 "dones": st.dones.squeeze(-1).clone(), "weights": self.weights.clone()}
         n = st.num_envs
         if self.data is None:
             self.data = block
@@ -230,13 +235,16 @@ class DHDAgger(Distillation):
         student = self._raw_student
         flat = self.data["obs"].flatten(0, 1)
         labels = self.data["labels"].flatten(0, 1)
+        weights = self.data["weights"].flatten()
         total = labels.shape[0]
         mb = min(self.cfg.mini_batch_size, total)
         losses = []
         for _ in range(self.cfg.actor_steps):
             idx = torch.randint(total, (mb,), device=self.device, generator=self.generator)
             mean = student(flat[idx])  # the Gaussian's mean (deterministic output)
-            loss = self.loss_fn(mean, labels[idx])
+            w = weights[idx]
+            per_sample = self.loss_fn(mean, labels[idx], reduction="none").mean(-1)
+            loss = (per_sample * w).sum() / w.sum()
             self.optimizer.zero_grad()
             loss.backward()
             if self.max_grad_norm:
@@ -303,7 +311,7 @@ class ImitationRunner:
         ppo = self.runner.alg
         obs = env.get_observations()
         storage = RolloutStorage("distillation", env.num_envs, icfg.steps_per_round, obs, [env.num_actions], device)
-        self.teacher = ScriptedTeacher(env, icfg.teacher)
+        self.teacher = ScriptedTeacher(env, icfg.teacher, adapt=icfg.teacher_adapts)
         self.alg = DHDAgger(ppo.actor, self.teacher, storage, ppo.critic, icfg,
                             estimator_optimizer=getattr(ppo, "estimator_optimizer", None),
                             gamma=ppo.gamma, lam=ppo.lam, device=device)

@@ -25,30 +25,39 @@ class ImitationCfg:
     """
 
     teacher: str = "pronk_fwd"
-    rounds: int = 24
+    #: the teacher corrects its push-off, lean and pitch shift after every landing (hidden state the
+    #: student cannot observe); False: each follows the commands alone (ScriptedController.adapt)
+    teacher_adapts: bool = False
+    rounds: int = 12
     #: policy steps per world per round (50 Hz); the rollout is num_envs x steps_per_round samples
     steps_per_round: int = 250
     #: the teacher's share of the executed actions in round r (per world and step, drawn at random);
-    #: the last value holds for the later rounds. 1.0: plain behaviour cloning of the teacher's states
-    beta: list[float] = field(default_factory=lambda: [1.0, 0.5, 0.3, 0.15, 0.0])
+    #: the last value holds for the later rounds. 1.0: plain behaviour cloning of the teacher's states.
+    #: A floor above 0: with beta 0 from round 6 on, the student's jumps fell round after round
+    #: (12 -> 5 per 20 s by round 9) while its behaviour loss rose (docs/imitation.md)
+    beta: list[float] = field(default_factory=lambda: [1.0, 0.6, 0.4, 0.25, 0.15, 0.1])
     #: the Gaussian's std while the student collects, and stored in the checkpoint (action units)
     student_std: float = 0.05
     #: action regression: the Gaussian's mean against the teacher's action, over the aggregate
     loss: str = "mse"
+    #: the weight of the teacher's push-off steps in the behaviour loss (1: unweighted). They are ~7 %
+    #: of a pronk's steps and decide its height: unweighted, the student's push came out too weak
+    #: (apexes 0.37-0.51 m for h_cmd 0.575, docs/imitation.md)
+    push_weight: float = 4.0
     learning_rate: float = 1.0e-3
     #: gradient steps per round, each on a minibatch drawn at random from the whole aggregate (a
     #: fixed cost per round; epochs over a growing aggregate would make the run quadratic in rounds)
-    actor_steps: int = 80
+    actor_steps: int = 320
     mini_batch_size: int = 4096
     #: the estimator's own losses (DHPPO's L_DH, dhim.algo.ppo.train_estimator) over the aggregate
     estimator_steps: int = 20
     #: the critic, fitted to the returns (GAE targets, the algo's gamma and lam) of each round's
     #: rollout under the env's reward: the student's, once beta is 0
     critic_learning_rate: float = 1.0e-3
-    critic_epochs: int = 8
+    critic_epochs: int = 4
     #: the aggregate keeps the newest rounds up to this many samples
     max_samples: int = 1_000_000
-    save_interval: int = 4
+    save_interval: int = 2
     #: the teacher's commands (null: the task's)
     vx_range_mps: list[float] | None = field(default_factory=lambda: [0.0, 0.5])
     h_cmd_range_m: list[float] | None = None
@@ -78,6 +87,8 @@ class ImitationCfg:
             raise ConfigError(f"{path}.estimator_steps must be >= 0, got {self.estimator_steps}")
         if not self.beta or any(not 0.0 <= b <= 1.0 for b in self.beta):
             raise ConfigError(f"{path}.beta must be a non-empty list of values in [0, 1], got {self.beta}")
+        if not self.push_weight > 0.0:
+            raise ConfigError(f"{path}.push_weight must be > 0, got {self.push_weight}")
         if not self.student_std > 0.0:
             raise ConfigError(f"{path}.student_std must be > 0, got {self.student_std}")
         if self.loss not in ("mse", "huber"):
