@@ -316,18 +316,19 @@ def check_state_dict_fits(model_sd: dict, saved_sd: dict, where: str) -> None:
     if missing or extra:
         raise ConfigError(f"{where} is another model: {len(missing)} tensors missing (e.g. {missing[:2]}), "
                           f"{len(extra)} unexpected (e.g. {extra[:2]}): a different estimator variant or network")
+    output_layer = _output_layer(model_sd)
     for k, v in model_sd.items():
         if tuple(saved_sd[k].shape) != tuple(v.shape):
-            what = ("the action size" if k.startswith("distribution") or v.dim() >= 1 and k == _last_layer(model_sd)
+            what = ("the action size" if k.startswith("distribution") or k.startswith(output_layer)
                     else "the observation layout or the network")
             raise ConfigError(f"{where} does not fit this run: {k} is {tuple(saved_sd[k].shape)} in the checkpoint, "
                               f"{tuple(v.shape)} here ({what} differs)")
 
 
-def _last_layer(sd: dict) -> str | None:
-    """The bias of an MLP's output layer in an rsl-rl model's state dict (its size is the output's)."""
-    biases = [k for k in sd if k.startswith("mlp.") and k.endswith(".bias")]
-    return max(biases, key=lambda k: int(k.split(".")[1])) if biases else None
+def _output_layer(sd: dict) -> str:
+    """The key prefix of an rsl-rl model's output layer (``mlp.<last index>.``: its size is the output's)."""
+    layers = {int(k.split(".")[1]) for k in sd if k.startswith("mlp.") and k.split(".")[1].isdigit()}
+    return f"mlp.{max(layers)}." if layers else "mlp.?."
 
 
 def make_runner(cfg: DictConfig, env, log_dir: str | None, device: str | None = None) -> DhimRunner:

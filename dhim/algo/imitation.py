@@ -40,7 +40,7 @@ from tensordict import TensorDict
 
 from dhim.algo.actor import set_action_std
 from dhim.algo.imitation_config import ImitationCfg
-from dhim.algo.ppo import train_estimator
+from dhim.algo.ppo import _to_floats, train_estimator
 from dhim.estimator import future_mask
 
 
@@ -183,7 +183,7 @@ class DHDAgger(Distillation):
         stats = {"samples": float(self._aggregate())}
         stats.update(self._fit_critic())
         if self.estimator is not None and self.estimator_optimizer is not None and self.cfg.estimator_steps > 0:
-            stats.update({k: float(v) for k, v in self._fit_estimator().items()})
+            stats.update(_to_floats(self._fit_estimator()))  # one host read
         stats.update(self._fit_actor())
         stats["teacher_share"] = float(self.teacher_acted.float().mean())
         st.clear()
