@@ -51,6 +51,8 @@ else:  # pragma: no cover
 def test_fixes_are_in_place():
     assert simulator_module.MJW_HFIELD_FIX, f"the fix is not in place: {simulator_module.MJW_HFIELD_FIX_STATUS}"
     assert collision_gjk._tri_affine_coord is mjw_fixes.tri_affine_coord_local
+    assert collision_gjk._inflate is mjw_fixes.inflate_lower_end
+    assert collision_gjk._epa_witness is mjw_fixes.epa_witness_lower_end
 
 
 @wp.kernel
@@ -99,10 +101,11 @@ def far_sim(device: str) -> Simulator:
     return Simulator(cfg, len(FAR_XY), HeightField(h, 0.1), device)
 
 
-def stand_feet_in(sim: Simulator, xy: list[tuple[float, float]], depth: float) -> None:
+def stand_feet_in(sim: Simulator, xy: list[tuple[float, float]], depth: float, yaw: float = 0.0) -> None:
     n = sim.nworld
     q = sim.stance_qpos_t.expand(n, -1).clone()
     q[:, :2] = torch.tensor(xy, device=sim.device)
+    q[:, 3:7] = torch.tensor([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)], device=sim.device)
     mask = torch.ones(n, dtype=torch.bool, device=sim.device)
     sim.reset_worlds(mask, q, torch.zeros_like(sim.qvel), ctrl=sim.stance_ctrl_t.expand(n, -1))
     sole = sim.geom_xpos[:, sim.foot_geoms, 2].min(-1).values - float(sim.mjm.geom_size[sim.foot_geoms[0], 0])
@@ -127,9 +130,40 @@ def test_feet_deep_in_far_from_the_centre_do_not_explode(device):
     """Unfixed: 27-150 m/s after one step (contacts of -10 to -14 m)."""
     out = feet_deep_in_far_from_the_centre(device)
     assert max(out["speed_after_one_step_mps"]) < MAX_SPEED_MPS, out
-    # the feet: 3 cm + the 1 mm margin; the calves: up to ~4.5 cm, measured from their upper end
-    # (the capsule fault not fixed here, dhim/sim/mjw_fixes.py); unfixed: -10 to -14 m
+    # the feet: 3 cm + the 1 mm margin; the calves' lower ends 2.15 cm (the test below); unfixed:
+    # -10 to -14 m
     assert out["min_contact_dist_m"] > MIN_DIST_M, out
+
+
+def calf_contacts_of_feet_sunk_in(device: str) -> dict:
+    """Feet 3 cm into the flat heightfield at the centre and far from it, facing +x and -x: the
+    calves' lower capsules (r 1 cm, ending at the foot's centre, 2 cm above its sole) are 2 cm into
+    the ground (mujoco-warp's EPA path). The deepest calf contact per world, as mujoco-warp's
+    collision makes them (no step)."""
+    sim = far_sim(device)
+    calves = set(sim.geoms_by_class["calf"])
+    deepest = []
+    for yaw in (0.0, np.pi):
+        stand_feet_in(sim, FAR_XY, depth=0.03, yaw=yaw)
+        mjw.forward(sim.m, sim.d)
+        nc = int(sim.d.nacon.numpy()[0])
+        geom, dist, world = (sim.d.contact.geom.numpy()[:nc], sim.d.contact.dist.numpy()[:nc],
+                             sim.d.contact.worldid.numpy()[:nc])
+        for w in range(sim.nworld):
+            d = [float(x) for g, x, wi in zip(geom, dist, world) if wi == w and (int(g[0]) in calves or int(g[1]) in calves)]
+            deepest.append(min(d) if d else None)
+    return {"calf_deepest_m": deepest}
+
+
+@parametrize_devices
+def test_a_capsule_on_the_heightfield_is_measured_from_its_lower_end(device):
+    """mujoco-warp takes a capsule's deepest point along the witness position, i.e. the end farther
+    from the terrain's centre: a calf 2 cm into the ground got a contact 4.5-6 cm deep measured from
+    its upper end in half the worlds (normal down: it glued the hind legs to the ground in push-offs,
+    docs/simulator.md). Fixed: every calf's from its lower end (2.15 cm)."""
+    deepest = calf_contacts_of_feet_sunk_in(device)["calf_deepest_m"]
+    assert all(d is not None for d in deepest), deepest  # every world's calves touch
+    assert min(deepest) > -0.03, deepest  # unfixed: -0.045 to -0.058 in 3-4 of the 8
 
 
 def main() -> int:  # pragma: no cover  (the script form: python tests/test_hfield_witness.py)
@@ -146,10 +180,11 @@ def main() -> int:  # pragma: no cover  (the script form: python tests/test_hfie
                "mujoco_warp": mjw_fixes.mujoco_warp_version(), "fix": simulator_module.MJW_HFIELD_FIX_STATUS.as_dict(),
                "rebound": collision_gjk._tri_affine_coord is mjw_fixes.tri_affine_coord_local,
                "affine_max_err": float(affine_coordinate_errors(device).max()),
-               **feet_deep_in_far_from_the_centre(device)}
+               **feet_deep_in_far_from_the_centre(device), **calf_contacts_of_feet_sunk_in(device)}
         out["ok"] = bool(out["fix"]["applied"] and out["affine_max_err"] < 2e-3
                          and max(out["speed_after_one_step_mps"]) < MAX_SPEED_MPS
-                         and out["min_contact_dist_m"] > MIN_DIST_M)
+                         and out["min_contact_dist_m"] > MIN_DIST_M
+                         and all(d is not None and d > -0.03 for d in out["calf_deepest_m"]))
         ok_all &= out["ok"]
         print(json.dumps(out), flush=True)
     return 0 if ok_all else 1

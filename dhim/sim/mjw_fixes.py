@@ -35,12 +35,17 @@ import. ``STATUS`` records what happened; training refuses to start with a heigh
 fix is in place or the user opted out (``require()``, docs/simulator.md); evaluation and replay
 say so in one line on stderr and go on (``unfixed_warning()``).
 
-Not fixed here (found with it): the same two callers take a capsule's deepest point as its
-support point along the *position* ``x`` in the heightfield frame, not along -z, i.e. the end
-farther from the terrain's centre; a calf standing on its lower end then gets a 5-7 cm contact
-measured from its upper end, with the normal pointing down. It does not blow worlds up (the
-policy probe counts none with this fix alone); fixing it means changing mujoco-warp's functions
-themselves, which belongs upstream (docs/simulator.md, "A second fault").
+The second fault (found with it, fixed since 2026-12-20): the same two callers take a capsule's
+deepest point as its support point along the *position* ``x`` in the heightfield frame, not along -z,
+i.e. the end farther from the terrain's centre; a calf standing on its lower end then got a 4.5-6 cm
+contact measured from its upper end, with the normal pointing down. It blew nothing up, but it glued
+legs to the ground: in a push-off the hind calves held the feet down and the trunk pitched back
+(the scripted pronk fell ~10x as often on a flat heightfield as on the plane). ``_inflate`` and
+``_epa_witness`` are rebound too, to wrappers (``inflate_lower_end``, ``epa_witness_lower_end``) that
+call mujoco-warp's functions unchanged and re-measure a heightfield-capsule contact from the capsule's
+lower end when mujoco-warp measured it from the upper one; their callers (``gjk_phase``, ``_epa``)
+pick them up by name as they pick up ``_tri_affine_coord``. The gate's source hashes already cover
+both functions.
 """
 
 from __future__ import annotations
@@ -127,6 +132,76 @@ def tri_affine_coord_local(v1: wp.vec3, v2: wp.vec3, v3: wp.vec3, p: wp.vec3) ->
     return _orig_tri_affine_coord(wp.vec3(0.0, 0.0, 0.0), v2 - v1, v3 - v1, p - v1)
 
 
+# ------------------------------------------------------------------ the capsule's end (the second fault)
+# On a heightfield prism, ``_inflate`` (a contact within the margin, on a prism's side) and
+# ``_epa_witness`` (a penetration) take a capsule's deepest point as its support along the witness
+# *position* (in the heightfield's frame): the end of the capsule farther from the terrain's centre,
+# whichever is lower. A capsule lying on the ground with its other end up then gets a contact measured
+# from that upper end (4.5-6 cm for a calf 2 cm deep) with a downward normal: it glues the leg to the
+# ground. The wrappers below call mujoco-warp's own functions unchanged and, when the witness they
+# return on the capsule is its upper end's (that end minus the capsule's radius and margin along the
+# heightfield's normal), measure the contact from the lower end instead, by mujoco-warp's rule for the
+# prism's top triangle (inside it: the point of the triangle; outside: the height of the nearest
+# corner). Spheres are not affected (their support is their centre there: mujoco-warp shrinks them).
+
+_orig_inflate = getattr(_gjk, "_inflate", None)
+_orig_epa_witness = getattr(_gjk, "_epa_witness", None)
+
+try:  # a release that renamed these types: no wrappers, and apply() refuses (never an error at import)
+    _Geom = getattr(_gjk, "Geom", None)
+    _GJKResult = getattr(_gjk, "GJKResult", None)
+    _Polytope = getattr(_gjk, "Polytope", None)
+    _HFIELD = int(_gjk.GeomType.HFIELD)
+    _CAPSULE = int(_gjk.GeomType.CAPSULE)
+
+    @wp.func
+    def _capsule_lower_end(geom1: _Geom, geom2: _Geom, x1: wp.vec3, x2: wp.vec3, dist: float, offset: float):
+        """(x1, x2, dist) of a heightfield-capsule contact, measured from the capsule's lower end when
+        mujoco-warp measured it from the upper one (``x2`` = that end - ``offset`` along +z)."""
+        n = wp.vec3(0.0, 0.0, 1.0)
+        axis = wp.vec3(geom2.rot[0, 2], geom2.rot[1, 2], geom2.rot[2, 2]) * geom2.size[1]
+        hi = geom2.pos + axis
+        lo = geom2.pos - axis
+        if hi[2] < lo[2]:
+            lo = geom2.pos + axis
+            hi = geom2.pos - axis
+        if wp.length(x2 - (hi - offset * n)) > 1.0e-5 * (1.0 + wp.length(hi)):
+            return x1, x2, dist  # measured from the lower end (or not from an end): as it is
+        y2 = lo - offset * n
+        a = geom1.polyvert[3]
+        b = geom1.polyvert[4]
+        c = geom1.polyvert[5]
+        w = tri_affine_coord_local(a, b, c, y2)
+        y1 = w[0] * a + w[1] * b + w[2] * c
+        if w[0] <= 0.0 or w[1] <= 0.0 or w[2] <= 0.0:
+            corner = c
+            if w[1] > 0.0:
+                corner = b
+            if w[0] > 0.0:
+                corner = a
+            y1 = y2 - wp.dot(y2 - corner, n) * n
+        return y1, y2, -wp.length(y1 - y2)
+
+    @wp.func
+    def inflate_lower_end(result: _GJKResult, geom1: _Geom, geom2: _Geom, geomtype1: int, geomtype2: int,
+                          margin1: float, margin2: float):
+        """mujoco-warp's _inflate, a capsule on a heightfield measured from its lower end."""
+        dist, x1, x2 = _orig_inflate(result, geom1, geom2, geomtype1, geomtype2, margin1, margin2)
+        if geomtype1 == _HFIELD and geomtype2 == _CAPSULE:
+            x1, x2, dist = _capsule_lower_end(geom1, geom2, x1, x2, dist, margin2)
+        return dist, x1, x2
+
+    @wp.func
+    def epa_witness_lower_end(pt: _Polytope, geom1: _Geom, geom2: _Geom, geomtype1: int, geomtype2: int, face_idx: int):
+        """mujoco-warp's _epa_witness, a capsule on a heightfield measured from its lower end."""
+        x1, x2, dist = _orig_epa_witness(pt, geom1, geom2, geomtype1, geomtype2, face_idx)
+        if geomtype1 == _HFIELD and geomtype2 == _CAPSULE:
+            x1, x2, dist = _capsule_lower_end(geom1, geom2, x1, x2, dist, 0.5 * geom2.margin + geom2.size[0])
+        return x1, x2, dist
+except Exception:  # pragma: no cover
+    inflate_lower_end = epa_witness_lower_end = None
+
+
 def _source_hash(name: str) -> str | None:
     """The hash of collision_gjk.<name>'s source, or None when it is missing or unreadable (a
     renamed function, a release without .py sources, a non-warp object)."""
@@ -156,13 +231,14 @@ def built_mujoco_warp_modules() -> list[str] | None:
 
 
 def _other_references() -> list[str]:
-    """Names outside collision_gjk bound to the original function (they would keep it)."""
+    """Names outside collision_gjk bound to an original function rebound here (they would keep it)."""
+    originals = [f for f in (_orig_tri_affine_coord, _orig_inflate, _orig_epa_witness) if f is not None]
     found = []
     for name, mod in list(sys.modules.items()):
         if mod is None or mod is _gjk or not name.startswith("mujoco_warp"):
             continue
         for k, v in list(vars(mod).items()):
-            if v is _orig_tri_affine_coord:
+            if any(v is f for f in originals):
                 found.append(f"{name}.{k}")
     return found
 
@@ -199,7 +275,7 @@ def apply() -> bool:
                       stacklevel=2)
     hashes = source_hashes()
     unreadable = [k for k, h in hashes.items() if h is None]
-    if unreadable or _orig_tri_affine_coord is None:
+    if unreadable or _orig_tri_affine_coord is None or inflate_lower_end is None:
         _refuse(f"cannot read mujoco-warp's {', '.join(unreadable) or FUNCTION} (missing, renamed or "
                 "shipped without sources)", version)
         return False
@@ -217,7 +293,10 @@ def apply() -> bool:
         _refuse(f"mujoco-warp {version} binds {FUNCTION} outside collision_gjk too ({', '.join(others)})", version)
         return False
     _gjk._tri_affine_coord = tri_affine_coord_local
-    STATUS = FixStatus("applied", f"{FUNCTION} rebound at its 4 call sites in {', '.join(CALLERS)} "
+    _gjk._inflate = inflate_lower_end
+    _gjk._epa_witness = epa_witness_lower_end
+    STATUS = FixStatus("applied", f"{FUNCTION} rebound at its 4 call sites in {', '.join(CALLERS)}, "
+                       f"_inflate and _epa_witness measure a capsule from its lower end "
                        f"(sources of mujoco-warp {matched})", version, matched)
     return True
 
