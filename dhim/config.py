@@ -178,6 +178,15 @@ def terrain_preset(name: str) -> TerrainCfg:
     return from_dict(TerrainCfg, load_preset("terrain", name), f"terrain[{name}]")
 
 
+def sim2real_preset(name: str, gravity_mps2: float, path: str | None = None):
+    """The Sim2RealCfg of sim2real preset ``name`` (configs/sim2real/<name>.yaml), its gravity-DR
+    range around ``gravity_mps2`` (an env's nominal gravity: DERIVED); ``path`` names it in errors."""
+    from dhim.envs.config import Sim2RealCfg
+
+    preset = load_preset("sim2real", name, [f"task.sim.gravity_mps2={gravity_mps2!r}"])
+    return from_dict(Sim2RealCfg, preset, path or f"sim2real[{name}]")
+
+
 def _plain(node: Any) -> Any:
     return OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else node
 

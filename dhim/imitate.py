@@ -13,7 +13,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from dhim.algo.imitation_config import ImitationCfg
-from dhim.config import build_env_cfg, build_runner_cfg, load_preset, terrain_preset
+from dhim.config import build_env_cfg, build_runner_cfg, sim2real_preset, terrain_preset
 from dhim.utils.config import ConfigError, from_dict
 
 #: dhim-imitate's default number of worlds on the CPU (num_envs=auto); 4096 on a GPU as train
@@ -40,8 +40,6 @@ def split_config(cfg: DictConfig) -> tuple[DictConfig, ImitationCfg]:
 
 def collection_env_cfg(env_cfg, icfg: ImitationCfg):
     """The task's EnvCfg with the teacher's command, terrain and sim2real distribution."""
-    from dhim.envs.config import Sim2RealCfg
-
     r = dataclasses.replace
     cmd = env_cfg.commands
     if icfg.vx_range_mps is not None:
@@ -56,10 +54,10 @@ def collection_env_cfg(env_cfg, icfg: ImitationCfg):
             raise ConfigError(f"imitation.terrain: {e}") from e
     if icfg.sim2real is not None:
         try:
-            preset = load_preset("sim2real", icfg.sim2real, [f"task.sim.gravity_mps2={env_cfg.sim.gravity_mps2!r}"])
+            s2r = sim2real_preset(icfg.sim2real, env_cfg.sim.gravity_mps2, f"imitation.sim2real[{icfg.sim2real}]")
         except ValueError as e:
             raise ConfigError(f"imitation.sim2real: {e}") from e
-        env_cfg = r(env_cfg, sim2real=from_dict(Sim2RealCfg, preset, f"imitation.sim2real[{icfg.sim2real}]"))
+        env_cfg = r(env_cfg, sim2real=s2r)
     env_cfg.validate()
     return env_cfg
 

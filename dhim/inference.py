@@ -116,7 +116,7 @@ def load_policy(path: str, device: str = "auto", num_envs: int = 1, terrain: str
     """Rebuild the env from the checkpoint's own config and load its actor into it.
 
     ``terrain`` replaces the terrain with a preset, ``sim2real`` the sim2real group with another
-    option (both through dhim.config.load_preset); ``overrides`` (``key=value``, the one override
+    option (dhim.config.terrain_preset, sim2real_preset); ``overrides`` (``key=value``, the one override
     syntax: dhim.utils.config.parse_overrides) change keys of the checkpoint's run config;
     ``env_cfg_edit(EnvCfg) -> EnvCfg`` may change anything else (evaluation commands...).
     Evaluation starts every episode on the ground; ``as_trained`` keeps the training spawn (air
@@ -124,11 +124,11 @@ def load_policy(path: str, device: str = "auto", num_envs: int = 1, terrain: str
     from omegaconf import OmegaConf
 
     from dhim.checkpoint import find_checkpoint, load_checkpoint
-    from dhim.config import build_env_cfg, check_top_level, load_preset, terrain_preset
-    from dhim.envs.config import EnvCfg, Sim2RealCfg
+    from dhim.config import build_env_cfg, check_top_level, sim2real_preset, terrain_preset
+    from dhim.envs.config import EnvCfg
     from dhim.envs.lunar_pronk import LunarPronkEnv
     from dhim.sim.simulator import resolve_device
-    from dhim.utils.config import from_dict, parse_overrides
+    from dhim.utils.config import parse_overrides
 
     ckpt_path = find_checkpoint(path)
     dev = resolve_device(device)
@@ -146,8 +146,7 @@ def load_policy(path: str, device: str = "auto", num_envs: int = 1, terrain: str
     if terrain is not None:
         env_cfg = dataclasses.replace(env_cfg, terrain=terrain_preset(terrain))
     if sim2real is not None:  # its gravity-DR range around the checkpoint's gravity (dhim.config.DERIVED)
-        preset = load_preset("sim2real", sim2real, [f"task.sim.gravity_mps2={env_cfg.sim.gravity_mps2!r}"])
-        env_cfg = dataclasses.replace(env_cfg, sim2real=from_dict(Sim2RealCfg, preset, f"sim2real[{sim2real}]"))
+        env_cfg = dataclasses.replace(env_cfg, sim2real=sim2real_preset(sim2real, env_cfg.sim.gravity_mps2))
     if not as_trained:  # evaluation and replay start every episode on the ground (training may start some in the air)
         env_cfg = dataclasses.replace(env_cfg, spawn=dataclasses.replace(env_cfg.spawn, air_fraction=0.0))
     if env_cfg_edit is not None:

@@ -148,9 +148,9 @@ _orig_inflate = getattr(_gjk, "_inflate", None)
 _orig_epa_witness = getattr(_gjk, "_epa_witness", None)
 
 try:  # a release that renamed these types: no wrappers, and apply() refuses (never an error at import)
-    _Geom = getattr(_gjk, "Geom", None)
-    _GJKResult = getattr(_gjk, "GJKResult", None)
-    _Polytope = getattr(_gjk, "Polytope", None)
+    _Geom = _gjk.Geom
+    _GJKResult = _gjk.GJKResult
+    _Polytope = _gjk.Polytope
     _HFIELD = int(_gjk.GeomType.HFIELD)
     _CAPSULE = int(_gjk.GeomType.CAPSULE)
 
@@ -290,7 +290,8 @@ def apply() -> bool:
         return False
     others = _other_references()
     if others:
-        _refuse(f"mujoco-warp {version} binds {FUNCTION} outside collision_gjk too ({', '.join(others)})", version)
+        _refuse(f"mujoco-warp {version} binds a function the fix rebinds outside collision_gjk too ({', '.join(others)})",
+                version)
         return False
     _gjk._tri_affine_coord = tri_affine_coord_local
     _gjk._inflate = inflate_lower_end
