@@ -17,8 +17,8 @@ from dhim.utils.config import ConfigError
 TINY_PPO = ["device=cpu", "algo.num_steps_per_env=8", "estimator.num_mini_batches=2", "algo.algorithm.num_mini_batches=2",
             "algo.algorithm.num_learning_epochs=1", "estimator.num_epochs=1"]
 TINY_DAGGER = ["device=cpu", "num_envs=4", "terrain=plane", "imitation.rounds=3", "imitation.steps_per_round=40",
-               "imitation.beta=[1.0,0.5,0.0]", "imitation.actor_steps=40", "imitation.mini_batch_size=64",
-               "imitation.critic_epochs=2", "imitation.save_interval=2"]
+               "imitation.beta=[1.0,0.5,0.0]", "imitation.actor_steps=40", "imitation.final_actor_steps=20",
+               "imitation.mini_batch_size=64", "imitation.critic_epochs=2", "imitation.save_interval=2"]
 
 
 @pytest.fixture(scope="module")
@@ -42,6 +42,7 @@ def test_dagger_fits_the_teachers_actions_and_writes_a_training_checkpoint(dagge
     hist = runner.history
     assert [h["round"] for h in hist] == [1, 2, 3] and [h["beta"] for h in hist] == [1.0, 0.5, 0.0]
     assert hist[-1]["samples"] == 3 * 4 * 40  # the aggregate keeps every round
+    assert [h["actor_steps"] for h in hist] == [40, 40, 60]  # final_actor_steps after the last round only
     assert hist[0]["teacher_share"] == 1.0 and hist[-1]["teacher_share"] == 0.0
     # the teacher's push-off steps weigh push_weight in the behaviour loss, the others 1
     w = runner.alg.data["weights"]
@@ -177,7 +178,8 @@ def test_bad_imitation_keys_fail_naming_them():
     from dhim.imitate import split_config
 
     for ov, needle in (("imitation.teacher=stand", "imitation.teacher"), ("imitation.beta=[1.5]", "imitation.beta"),
-                       ("imitation.student_std=0", "imitation.student_std")):
+                       ("imitation.student_std=0", "imitation.student_std"),
+                       ("imitation.final_actor_steps=-1", "imitation.final_actor_steps")):
         with pytest.raises(ConfigError, match=needle.replace(".", r"\.")):
             split_config(compose([ov], config_name="imitate"))
 

@@ -43,6 +43,10 @@ from dhim.algo.imitation_config import ImitationCfg
 from dhim.algo.ppo import _to_floats, train_estimator
 from dhim.estimator import future_mask
 
+#: samples per forward pass when the aggregate's actor input is computed (bounds the memory of the
+#: estimator's long-history pass)
+LATENT_CHUNK = 16384
+
 
 class ScriptedTeacher(nn.Module):
     """A scripted behaviour of ``dhim.envs.scripted`` as rsl-rl's teacher model: ``forward(obs)``
@@ -114,6 +118,8 @@ class DHDAgger(Distillation):
         self.last_obs: TensorDict | None = None
         #: the aggregate: rounds stacked along time, [T_total, N] (obs, labels, dones, loss weights)
         self.data: dict | None = None
+        #: the run's last round: its actor fit adds ``final_actor_steps`` (set by ImitationRunner.learn)
+        self.final = False
         set_action_std(self._raw_student, cfg.student_std)
 
     # ------------------------------------------------------------------ collection
@@ -232,16 +238,25 @@ class DHDAgger(Distillation):
                                epochs, num_mb, max_updates=self.cfg.estimator_steps)
 
     def _fit_actor(self) -> dict[str, float]:
+        """The behaviour loss over the aggregate: ``actor_steps`` minibatch steps (+ ``final_actor_steps``
+        after the run's last round, ``self.final``) on the MLP. Its input [normalize(o_t), z_t] is
+        computed once per round: the normalizer and the estimator do not change during the fit, and
+        the estimator's forward pass over the long history was half the cost of every step."""
         student = self._raw_student
         flat = self.data["obs"].flatten(0, 1)
         labels = self.data["labels"].flatten(0, 1)
         weights = self.data["weights"].flatten()
         total = labels.shape[0]
+        with torch.no_grad():
+            latent = torch.cat([student.get_latent(flat[i:i + LATENT_CHUNK]) for i in range(0, total, LATENT_CHUNK)])
+        dist = student.distribution
         mb = min(self.cfg.mini_batch_size, total)
+        steps = self.cfg.actor_steps + (self.cfg.final_actor_steps if self.final else 0)
         losses = []
-        for _ in range(self.cfg.actor_steps):
+        for _ in range(steps):
             idx = torch.randint(total, (mb,), device=self.device, generator=self.generator)
-            mean = student(flat[idx])  # the Gaussian's mean (deterministic output)
+            out = student.mlp(latent[idx])
+            mean = dist.deterministic_output(out) if dist is not None else out  # the Gaussian's mean
             w = weights[idx]
             per_sample = self.loss_fn(mean, labels[idx], reduction="none").mean(-1)
             loss = (per_sample * w).sum() / w.sum()
@@ -251,7 +266,9 @@ class DHDAgger(Distillation):
                 nn.utils.clip_grad_norm_(student.mlp.parameters(), self.max_grad_norm)
             self.optimizer.step()
             losses.append(loss.detach())
-        return {"behavior": float(torch.stack(losses).mean())}
+        # the loss of the round's last steps (the mean over all of them hides how far the fit got)
+        tail = torch.stack(losses[-max(1, min(len(losses), 50)):]).mean()
+        return {"behavior": float(torch.stack(losses).mean()), "behavior_end": float(tail), "actor_steps": float(steps)}
 
     def train_mode(self) -> None:
         super().train_mode()
@@ -378,6 +395,7 @@ class ImitationRunner:
         end = self.rounds_done + rounds
         for r in range(self.rounds_done, end):
             alg.beta = ic.beta_at(r)
+            alg.final = r + 1 == end
             t0 = time.perf_counter()
             st = self._collect(ic.steps_per_round)
             t1 = time.perf_counter()
@@ -391,8 +409,8 @@ class ImitationRunner:
             self.history.append(row)
             est = f" | est {losses['est_total']:.3f} (mse h {losses['mse_h']:.4f})" if "est_total" in losses else ""
             print_fn(f"round {r + 1}/{end} | beta {alg.beta:.2f} | samples {int(losses['samples'])} | behavior "
-                     f"{losses['behavior']:.4f} | value {losses['value']:.3f}{est} | jumps/20s {st.jumps_per_20s:.1f} | "
-                     f"falls/20s {st.falls_per_20s:.2f} | apex err {st.apex_err_m:.3f} m | landing "
+                     f"{losses['behavior']:.4f} (end {losses['behavior_end']:.4f}) | value {losses['value']:.3f}{est} | "
+                     f"jumps/20s {st.jumps_per_20s:.1f} | falls/20s {st.falls_per_20s:.2f} | apex err {st.apex_err_m:.3f} m | landing "
                      f"{100 * st.landing_success:.0f}% | {t1 - t0:.0f}+{t2 - t1:.0f} s", flush=True)
             if self.log_dir is not None and ((r + 1) % ic.save_interval == 0 or r + 1 == end):
                 self.save(os.path.join(self.log_dir, f"model_{r + 1}.pt"))

@@ -48,6 +48,10 @@ class ImitationCfg:
     #: gradient steps per round, each on a minibatch drawn at random from the whole aggregate (a
     #: fixed cost per round; epochs over a growing aggregate would make the run quadratic in rounds)
     actor_steps: int = 320
+    #: extra gradient steps after the run's last round, on its final aggregate: the per-round fit
+    #: stops short (on the plane's 64 k samples of 4 rounds, 4000 steps on the student's own input
+    #: cut the crouch's loss from 0.35 to 0.13 and the push's from 0.083 to 0.018, docs/imitation.md)
+    final_actor_steps: int = 0
     mini_batch_size: int = 4096
     #: the estimator's own losses (DHPPO's L_DH, dhim.algo.ppo.train_estimator) over the aggregate
     estimator_steps: int = 20
@@ -83,6 +87,8 @@ class ImitationCfg:
             v = getattr(self, key)
             if int(v) != v or v < (0 if key == "rounds" else 1):
                 raise ConfigError(f"{path}.{key} must be a positive integer, got {v!r}")
+        if int(self.final_actor_steps) != self.final_actor_steps or self.final_actor_steps < 0:
+            raise ConfigError(f"{path}.final_actor_steps must be an integer >= 0, got {self.final_actor_steps!r}")
         if self.estimator_steps < 0:
             raise ConfigError(f"{path}.estimator_steps must be >= 0, got {self.estimator_steps}")
         if not self.beta or any(not 0.0 <= b <= 1.0 for b in self.beta):
