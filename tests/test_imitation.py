@@ -195,17 +195,25 @@ def _teacher_env(num_envs: int, *overrides: str):
     return LunarPronkEnv(build_env_cfg(cfg, num_envs=num_envs), device="cpu", episode_extras="accumulate")
 
 
-def test_a_teacher_that_missed_its_jump_crouches_and_pushes_again():
-    """Still on the ground RETRY_STEPS after the push-off: the cycle restarts (a crouch), where the
-    teacher used to hold the nominal pose for ever (DAgger then taught the student to stand)."""
-    from dhim.envs.scripted import RETRY_STEPS, ScriptedController
+def _standing_teacher(**kw):
+    """A pronk_fwd controller in 2 worlds of A1s standing on the plane (settled from the spawn)."""
+    from dhim.envs.scripted import ScriptedController
 
     env = _teacher_env(2, "task.spawn.random_yaw=false")
     for _ in range(40):  # settle from the spawn's clearance onto the feet
         env.step(torch.zeros(2, 12))
-    ctrl = ScriptedController(env, ["pronk_fwd", "pronk_fwd"])
+    ctrl = ScriptedController(env, ["pronk_fwd", "pronk_fwd"], **kw)
     ctrl.reset(torch.ones(2, dtype=torch.bool))
     assert env.foot_contact.any(-1).all()  # standing
+    return ctrl
+
+
+def test_a_teacher_that_missed_its_jump_crouches_and_pushes_again():
+    """Still on the ground RETRY_STEPS after the push-off: the cycle restarts (a crouch), where the
+    teacher used to hold the nominal pose for ever (DAgger then taught the student to stand)."""
+    from dhim.envs.scripted import RETRY_STEPS
+
+    ctrl = _standing_teacher()
     after_push = ctrl.crouch_steps + ctrl.extend_steps
     ctrl.since_touchdown[:] = torch.tensor([after_push + RETRY_STEPS, after_push + RETRY_STEPS - 1])
     a = ctrl()
@@ -213,6 +221,27 @@ def test_a_teacher_that_missed_its_jump_crouches_and_pushes_again():
     crouch = (ctrl.push[0] / 0.6).clamp(max=1.0) * ctrl.crouch
     assert torch.allclose(a[0], crouch, atol=0.05)  # (+ the stance's roll damper, ~0 when standing still)
     assert a[1].abs().max() < 0.2  # the other world holds the nominal pose (the retry is not due yet)
+
+
+def test_a_teacher_that_pushes_until_liftoff_goes_on_pushing_on_the_ground():
+    """With push_until_liftoff, a world still on the ground after the push-off's steps is told to push
+    (the extension, a push-off step of the loss's weight) until the retry; without, to hold the
+    nominal pose. In flight the push ends at the same step either way."""
+    from dhim.envs.scripted import RETRY_STEPS
+
+    for until_liftoff in (False, True):
+        ctrl = _standing_teacher(push_until_liftoff=until_liftoff)
+        after_push = ctrl.crouch_steps + ctrl.extend_steps
+        ctrl.since_touchdown[:] = torch.tensor([after_push, after_push + RETRY_STEPS - 2])
+        a = ctrl()
+        extend = ctrl.push.clamp(min=0.6).unsqueeze(-1) * ctrl.extend_unit
+        if until_liftoff:
+            assert ctrl.pushing_now.all()
+            hips_calves = [i for i in range(12) if i % 3 != 1]  # the thighs add pronk_fwd's lean
+            assert (a - extend)[:, hips_calves].abs().max() < 0.2, (a, extend)  # the extension (+ roll damper)
+        else:
+            assert not ctrl.pushing_now.any()
+            assert a.abs().max() < 0.2  # the nominal pose
 
 
 def test_pronk_fwd_travels_along_its_heading_whatever_its_yaw():

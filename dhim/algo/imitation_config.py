@@ -28,6 +28,10 @@ class ImitationCfg:
     #: the teacher corrects its push-off, lean and pitch shift after every landing (hidden state the
     #: student cannot observe); False: each follows the commands alone (ScriptedController.adapt)
     teacher_adapts: bool = False
+    #: the teacher's push-off goes on while a foot is on the ground (up to the retry), not for a fixed
+    #: number of steps (ScriptedController.push_until_liftoff): the label a student that pushed late or
+    #: weakly needs is "push", where the clock said "hold the nominal pose"
+    teacher_pushes_until_liftoff: bool = False
     rounds: int = 12
     #: policy steps per world per round (50 Hz); the rollout is num_envs x steps_per_round samples
     steps_per_round: int = 250

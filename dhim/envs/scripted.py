@@ -90,7 +90,7 @@ class ScriptedController:
     world's v_x^cmd (LEAN_PER_MPS), corrected after every landing."""
 
     def __init__(self, env, behaviours: list[str], push: float | None = None, stand_s: float = 0.5,
-                 rear_scale: float = 1.6, adapt: bool = True):
+                 rear_scale: float = 1.6, adapt: bool = True, push_until_liftoff: bool = False):
         bad = sorted(set(behaviours) - set(BEHAVIOURS))
         if bad:
             raise ValueError(f"unknown behaviour {bad[0]!r} (known: {', '.join(BEHAVIOURS)})")
@@ -101,6 +101,11 @@ class ScriptedController:
         #: pitch) after every landing; False: each is a function of the commands alone (a teacher whose
         #: action the student can tell from what it observes, without the corrections' hidden state)
         self.adapt = bool(adapt)
+        #: the pronks' push-off lasts its extend_steps and then, while a foot is still on the ground, on
+        #: until the retry (RETRY_STEPS): the push is ended by the lift-off, not by the clock alone. Its own
+        #: pronk lifts off within the extend_steps, so it moves as without; a student that pushed late or
+        #: weakly is told to keep pushing rather than to hold the nominal pose on the ground
+        self.push_until_liftoff = bool(push_until_liftoff)
         dev = env.device
         self.kind = torch.tensor([BEHAVIOURS.index(b) for b in behaviours], device=dev)
         self.scale = 1.0 / env.cfg.action_scale
@@ -191,6 +196,9 @@ class ScriptedController:
         crouch = (p / 0.6).clamp(max=1.0) * self.crouch
         crouching = (k >= 0) & (k < self.crouch_steps)
         pushing = (k >= self.crouch_steps) & (k < self.crouch_steps + self.extend_steps)
+        if self.push_until_liftoff:
+            after = self.crouch_steps + self.extend_steps
+            pushing = pushing | ((k >= after) & (k < after + RETRY_STEPS) & contact.unsqueeze(-1))
         #: (N,) whether this step's action is a pronk's push-off (imitation weighs these rare steps up)
         self.pushing_now = pushing.squeeze(-1)
         zero = torch.zeros_like(self.crouch)
