@@ -226,7 +226,7 @@ def test_a_teacher_that_missed_its_jump_crouches_and_pushes_again():
 def test_a_teacher_that_pushes_until_liftoff_goes_on_pushing_on_the_ground():
     """With push_until_liftoff, a world still on the ground after the push-off's steps is told to push
     (the extension, a push-off step of the loss's weight) until the retry; without, to hold the
-    nominal pose. In flight the push ends at the same step either way."""
+    nominal pose."""
     from dhim.envs.scripted import RETRY_STEPS
 
     for until_liftoff in (False, True):

@@ -119,8 +119,6 @@ class DHDAgger(Distillation):
         self.last_obs: TensorDict | None = None
         #: the aggregate: rounds stacked along time, [T_total, N] (obs, labels, dones, loss weights)
         self.data: dict | None = None
-        #: the run's last round: its actor fit adds ``final_actor_steps`` (set by ImitationRunner.learn)
-        self.final = False
         set_action_std(self._raw_student, cfg.student_std)
 
     # ------------------------------------------------------------------ collection
@@ -179,8 +177,9 @@ class DHDAgger(Distillation):
             out[branch] = torch.cat(parts, 0).flatten()
         return out
 
-    def update(self) -> dict[str, float]:
-        """One DAgger update after a round: aggregate, normalizers, critic, estimator, actor."""
+    def update(self, final: bool = False) -> dict[str, float]:
+        """One DAgger update after a round: aggregate, normalizers, critic, estimator, actor
+        (``final``: the run's last round, whose actor fit adds ``final_actor_steps``)."""
         self.num_updates += 1
         st = self.storage
         obs_round = st.observations.flatten(0, 1)
@@ -191,7 +190,7 @@ class DHDAgger(Distillation):
         stats.update(self._fit_critic())
         if self.estimator is not None and self.estimator_optimizer is not None and self.cfg.estimator_steps > 0:
             stats.update(_to_floats(self._fit_estimator()))  # one host read
-        stats.update(self._fit_actor())
+        stats.update(self._fit_actor(final))
         stats["teacher_share"] = float(self.teacher_acted.float().mean())
         st.clear()
         return stats
@@ -238,9 +237,9 @@ class DHDAgger(Distillation):
         return train_estimator(self.estimator, self.estimator_optimizer, cfg, data, self.storage.num_envs, total,
                                epochs, num_mb, max_updates=self.cfg.estimator_steps)
 
-    def _fit_actor(self) -> dict[str, float]:
+    def _fit_actor(self, final: bool = False) -> dict[str, float]:
         """The behaviour loss over the aggregate: ``actor_steps`` minibatch steps (+ ``final_actor_steps``
-        after the run's last round, ``self.final``) on the MLP. Its input [normalize(o_t), z_t] is
+        after the run's last round) on the MLP. Its input [normalize(o_t), z_t] is
         computed once per round: the normalizer and the estimator do not change during the fit, and
         the estimator's forward pass over the long history was half the cost of every step."""
         student = self._raw_student
@@ -252,7 +251,7 @@ class DHDAgger(Distillation):
             latent = torch.cat([student.get_latent(flat[i:i + LATENT_CHUNK]) for i in range(0, total, LATENT_CHUNK)])
         dist = student.distribution
         mb = min(self.cfg.mini_batch_size, total)
-        steps = self.cfg.actor_steps + (self.cfg.final_actor_steps if self.final else 0)
+        steps = self.cfg.actor_steps + (self.cfg.final_actor_steps if final else 0)
         losses = []
         for _ in range(steps):
             idx = torch.randint(total, (mb,), device=self.device, generator=self.generator)
@@ -268,7 +267,7 @@ class DHDAgger(Distillation):
             self.optimizer.step()
             losses.append(loss.detach())
         # the loss of the round's last steps (the mean over all of them hides how far the fit got)
-        tail = torch.stack(losses[-max(1, min(len(losses), 50)):]).mean()
+        tail = torch.stack(losses[-50:]).mean()
         return {"behavior": float(torch.stack(losses).mean()), "behavior_end": float(tail), "actor_steps": float(steps)}
 
     def train_mode(self) -> None:
@@ -397,11 +396,10 @@ class ImitationRunner:
         end = self.rounds_done + rounds
         for r in range(self.rounds_done, end):
             alg.beta = ic.beta_at(r)
-            alg.final = r + 1 == end
             t0 = time.perf_counter()
             st = self._collect(ic.steps_per_round)
             t1 = time.perf_counter()
-            losses = alg.update()
+            losses = alg.update(final=r + 1 == end)
             t2 = time.perf_counter()
             self.rounds_done = r + 1
             self.samples_seen += self.env.num_envs * ic.steps_per_round
