@@ -20,6 +20,11 @@ init: null            # a run dir or a model_*.pt to start a NEW run from: its a
                       #  and critic (e.g. dhim-imitate's); fresh optimizers, lr schedule and iteration 0
 init_std: null        # with init: the action std to start from (null: the checkpoint's)
 init_freeze_actor: 0  # with init: hold the policy fixed for this many iterations while the critic settles
+bc_coef: 0.0          # > 0: a scripted teacher labels every rollout state and PPO's loss adds bc_coef x the
+                      #  actor mean's MSE to its labels (keeps a fine-tuned imitation from being unlearned)
+bc_iterations: 0      # the weight decays linearly to 0 over this many iterations after the actor's release (0: constant)
+bc_teacher: pronk_fwd # the teacher: pronk | pronk_fwd (dhim.envs.scripted)
+bc_push_weight: 4.0   # the weight of the teacher's push-off steps in that loss (as imitation.push_weight)
 save_interval: 50     # checkpoint every N iterations (and at the end)
 log_dir: null         # the run dir (null: runs/<date>_..., or the resumed run's)
 time_limit_min: null  # stop (with a checkpoint) after this many minutes of training; resume= continues

@@ -28,7 +28,9 @@ CPU_DEFAULT_NUM_ENVS = 16
 GPU_DEFAULT_NUM_ENVS = 4096
 TOP_LEVEL_KEYS = {"task", "terrain", "reward", "sim2real", "estimator", "algo", "num_envs", "max_iterations",
                   "seed", "device", "resume", "save_interval", "log_dir", "time_limit_min", "allow_unfixed_hfield",
-                  "init", "init_std", "init_freeze_actor"}
+                  "init", "init_std", "init_freeze_actor", "bc_coef", "bc_iterations", "bc_teacher", "bc_push_weight"}
+#: the behaviour-cloning term of a PPO run (train.py bc_coef=..., DHPPO.set_bc_teacher)
+BC_KEYS = ("bc_coef", "bc_iterations", "bc_teacher", "bc_push_weight")
 
 
 #: fields of EnvCfg that are not keys of the task group: the top level and the other groups set them
@@ -197,6 +199,25 @@ def check_top_level(cfg: DictConfig) -> None:
         raise ConfigError(f"unknown config key {unknown[0]!r} (top-level keys: {', '.join(sorted(TOP_LEVEL_KEYS))})")
 
 
+def check_bc(cfg: DictConfig) -> None:
+    """The behaviour-cloning keys (BC_KEYS): a ConfigError naming the first bad one."""
+    from dhim.algo.imitation_config import TEACHERS
+
+    coef = cfg.get("bc_coef") or 0.0
+    if not isinstance(coef, (int, float)) or coef < 0:
+        raise ConfigError(f"bc_coef must be a number >= 0 (0: no behaviour-cloning term), got {coef!r}")
+    if coef == 0:
+        return
+    its = cfg.get("bc_iterations")
+    if not isinstance(its, int) or its < 0:
+        raise ConfigError(f"bc_iterations must be an integer >= 0 (0: the weight stays bc_coef), got {its!r}")
+    if cfg.get("bc_teacher") not in TEACHERS:
+        raise ConfigError(f"bc_teacher: {cfg.get('bc_teacher')!r} is not a scripted pronk ({', '.join(TEACHERS)})")
+    w = cfg.get("bc_push_weight")
+    if not isinstance(w, (int, float)) or not w > 0:
+        raise ConfigError(f"bc_push_weight must be a number > 0, got {w!r}")
+
+
 def resolve_device_and_envs(cfg: DictConfig) -> tuple[str, int]:
     """``device: auto`` -> cuda when available, else cpu (warns); ``num_envs: auto`` -> 4096 on a
     GPU, 16 on the CPU."""
@@ -218,6 +239,7 @@ def resolve_device_and_envs(cfg: DictConfig) -> tuple[str, int]:
 def build_env_cfg(cfg: DictConfig, num_envs: int | None = None) -> EnvCfg:
     """EnvCfg from the ``task``, ``terrain``, ``reward`` and ``sim2real`` groups."""
     check_top_level(cfg)
+    check_bc(cfg)
     task = dict(_plain(cfg.task))
     for k in ("terrain", "reward", "sim2real", "num_envs", "seed"):
         if k in task:

@@ -23,7 +23,7 @@ from dhim.checkpoint import (  # noqa: F401  (re-exported: dhim.train.load_check
     load_checkpoint,
 )
 from dhim.algo.actor import action_std, set_action_std
-from dhim.config import build_env_cfg, build_runner_cfg, resolve_device_and_envs, reward_preset
+from dhim.config import BC_KEYS, build_env_cfg, build_runner_cfg, resolve_device_and_envs, reward_preset
 from dhim.utils.config import ConfigError, to_dict
 
 
@@ -67,6 +67,9 @@ class DhimRunner(OnPolicyRunner):
         self.provenance: dict = {"method": "ppo"}
         #: with ``init_freeze_actor=K``: the policy is held fixed (DHPPO.freeze_actor) until this iteration
         self.freeze_actor_until = 0
+        #: with ``bc_coef=c``: (c, first iteration, iterations): the behaviour-cloning term's weight is c
+        #: from the actor's release, decaying linearly to 0 over ``iterations`` (0: constant)
+        self.bc_schedule: tuple[float, int, int] | None = None
         from dhim.sim import mjw_fixes, simulator  # noqa: F401  (importing simulator applies the fix)
 
         #: whether mujoco-warp's heightfield fix was on in this process (checkpoint, TensorBoard)
@@ -135,6 +138,8 @@ class DhimRunner(OnPolicyRunner):
         for it in range(start, end):
             if self.freeze_actor_until and hasattr(alg, "freeze_actor"):
                 alg.freeze_actor(it < self.freeze_actor_until)
+            if self.bc_schedule is not None:
+                alg.bc_coef = self.bc_coef_at(it)
             _sync(dev)
             t0 = time.perf_counter()
             with torch.inference_mode():
@@ -223,6 +228,8 @@ class DhimRunner(OnPolicyRunner):
                 w.add_scalar("Train/mean_reward/time", ep.get("return", 0.0), int(self.total_time))
             for k, v in loss_dict.items():
                 w.add_scalar(f"Loss/{k}", v, it)
+            if self.bc_schedule is not None:
+                w.add_scalar("Loss/bc_coef", self.alg.bc_coef, it)
             w.add_scalar("Loss/learning_rate", self.alg.learning_rate, it)
             w.add_scalar("Policy/mean_std", float(self.alg.get_policy().output_std.detach().mean()), it)
             w.add_scalar("Perf/total_fps", fps, it)
@@ -250,6 +257,8 @@ class DhimRunner(OnPolicyRunner):
                 parts.append(f"est {loss_dict['est_total']:.3f}")
             if "jumps" in ep:
                 parts.append(f"jumps {ep['jumps']:.1f}")
+            if "bc_loss" in loss_dict:
+                parts.append(f"bc {loss_dict['bc_loss']:.3f} x {self.alg.bc_coef:.2g}")
             parts.append(f"lr {self.alg.learning_rate:.1e}")
             parts.append(f"ETA {datetime.timedelta(seconds=int(eta))}")
             print(" | ".join(parts), flush=True)
@@ -304,6 +313,28 @@ class DhimRunner(OnPolicyRunner):
                            "init_provenance": ck.get("provenance") or {"method": "ppo"},
                            "init_std": std, "init_freeze_actor": int(freeze_actor)}
         return ck
+
+
+    def use_bc_teacher(self, teacher: str, coef: float, iterations: int = 0, push_weight: float = 4.0,
+                       start: int = 0) -> None:
+        """Add a scripted teacher's behaviour-cloning term to PPO's loss (``train.py bc_coef=c``,
+        DHPPO.set_bc_teacher): the teacher labels every rollout state (its push-off labelled until the
+        lift-off, without its per-landing corrections: the labels of dhim-imitate's default student), and
+        the term weighs c from iteration ``start`` (the actor's release), decaying linearly to 0 over
+        ``iterations`` (0: c throughout). Keeps a fine-tuned imitation from being unlearned while PPO
+        improves it (docs/imitation.md)."""
+        from dhim.algo.imitation import ScriptedTeacher
+
+        self.alg.set_bc_teacher(ScriptedTeacher(self.env, teacher, adapt=False, push_until_liftoff=True),
+                                push_weight=push_weight)
+        self.bc_schedule = (float(coef), int(start), int(iterations))
+
+    def bc_coef_at(self, it: int) -> float:
+        """The behaviour-cloning weight at iteration ``it`` (0-based) of ``bc_schedule``."""
+        coef, start, iterations = self.bc_schedule
+        if iterations <= 0:
+            return coef
+        return coef * min(1.0, max(0.0, 1.0 - (it - start) / iterations))
 
 
 def check_state_dict_fits(model_sd: dict, saved_sd: dict, where: str) -> None:
@@ -436,6 +467,14 @@ def train(cfg: DictConfig, run_dir: str, overrides: list[str] | None = None) -> 
             print(f"[dhim] init from {init} ({how}): actor, estimator, normalizers and critic loaded; fresh "
                   f"optimizers and lr schedule; action std {action_std(runner.alg.actor):.3f}; the policy held "
                   f"fixed for {runner.freeze_actor_until} iterations", flush=True)
+        if float(cfg.get("bc_coef") or 0.0) > 0.0:
+            runner.use_bc_teacher(str(cfg.bc_teacher), float(cfg.bc_coef), int(cfg.bc_iterations),
+                                  float(cfg.bc_push_weight), start=int(cfg.get("init_freeze_actor") or 0))
+            print(f"[dhim] behaviour-cloning term of the scripted {cfg.bc_teacher} in PPO's loss: weight "
+                  f"{float(cfg.bc_coef):g}" + (f", to 0 over {int(cfg.bc_iterations)} iterations" if int(cfg.bc_iterations)
+                                               else " throughout"), flush=True)
+            if ckpt is None:
+                runner.provenance["bc"] = {k: cfg.get(k) for k in BC_KEYS}
         todo = int(cfg.max_iterations) - runner.current_learning_iteration
         if todo > 0:
             runner.learn(todo, init_at_random_ep_len=ckpt is None)

@@ -6,6 +6,7 @@ what does not fit, and the critic's return targets follow PPO's rule."""
 from __future__ import annotations
 
 import copy
+import math
 
 import pytest
 import torch
@@ -44,6 +45,8 @@ def test_dagger_fits_the_teachers_actions_and_writes_a_training_checkpoint(dagge
     assert hist[-1]["samples"] == 3 * 4 * 40  # the aggregate keeps every round
     assert [h["actor_steps"] for h in hist] == [40, 40, 60]  # final_actor_steps after the last round only
     assert hist[0]["teacher_share"] == 1.0 and hist[-1]["teacher_share"] == 0.0
+    # the closed-loop label error is measured where the student acted: none at beta 1, all steps at beta 0
+    assert math.isnan(hist[0]["own_err"]) and hist[-1]["own_err"] > 0 and hist[1]["own_err"] > 0
     # the teacher's push-off steps weigh push_weight in the behaviour loss, the others 1
     w = runner.alg.data["weights"]
     assert set(w.unique().tolist()) == {1.0, runner.icfg.push_weight}
@@ -121,6 +124,54 @@ def test_init_fine_tunes_it_as_a_new_run_with_the_policy_held_for_k_iterations(d
     assert prov["method"] == "ppo" and prov["init_provenance"]["method"] == "imitation" and prov["init_std"] == 0.3
     with pytest.raises(ConfigError, match="init= starts a new run"):
         train(compose([f"resume={out}", f"init={run}"]), str(tmp_path / "h2"), [f"resume={out}", f"init={run}"])
+
+
+def test_a_fine_tune_with_the_teachers_bc_term_moves_the_actor_toward_its_labels(dagger, tmp_path):
+    """bc_coef: the teacher labels every rollout state, PPO's loss adds the behaviour-cloning term, the
+    weight follows its schedule, and a heavy term pulls the actor's mean toward the labels of its own
+    rollout; bad bc keys fail naming them."""
+    from dhim.checkpoint import find_checkpoint, load_checkpoint
+    from dhim.train import train
+
+    _, run = dagger
+
+    def fine_tune(coef: float, name: str):
+        ov = [f"init={run}", "init_std=0.05", f"bc_coef={coef}", "bc_iterations=4", "num_envs=4", "max_iterations=2",
+              "algo.algorithm.schedule=fixed", "algo.algorithm.learning_rate=1e-3", "terrain=plane", *TINY_PPO,
+              "algo.algorithm.num_learning_epochs=10", f"log_dir={tmp_path / name}"]
+        torch.manual_seed(0)
+        return train(compose(ov), str(tmp_path / f"h_{name}"), ov)
+
+    def label_mse(runner, actor_sd) -> float:
+        """The MSE to the teacher's labels of the last rollout, of the actor with ``actor_sd``."""
+        alg = runner.alg
+        actor = copy.deepcopy(alg._raw_actor)
+        actor.load_state_dict(actor_sd)
+        actor.eval()
+        obs = alg.storage.observations.flatten(0, 1)
+        with torch.no_grad():
+            return float((actor(obs) - alg._bc_labels.flatten(0, 1)).square().mean())
+
+    start = load_checkpoint(find_checkpoint(str(run)))["actor_state_dict"]
+    with_bc = fine_tune(1000.0, "bc")
+    alg = with_bc.alg
+    assert with_bc.bc_schedule == (1000.0, 0, 4)
+    assert [with_bc.bc_coef_at(i) for i in range(6)] == [1000.0, 750.0, 500.0, 250.0, 0.0, 0.0]
+    assert alg.bc_coef == 750.0 and alg.bc_teacher.behaviour == "pronk_fwd"
+    assert "bc_loss" in with_bc.last_loss and with_bc.last_loss["bc_loss"] > 0
+    # the labels are the teacher's pronk: its crouch / push-off, not the zero pose everywhere
+    assert alg._bc_labels.abs().amax() > 1.0 and set(alg._bc_weights.unique().tolist()) <= {1.0, 4.0}
+    after = with_bc.alg._raw_actor.state_dict()
+    assert label_mse(with_bc, after) < 0.7 * label_mse(with_bc, start)
+    ck = load_checkpoint(find_checkpoint(str(tmp_path / "bc")))
+    assert ck["provenance"]["bc"] == {"bc_coef": 1000.0, "bc_iterations": 4, "bc_teacher": "pronk_fwd",
+                                      "bc_push_weight": 4.0}
+    without = fine_tune(0.0, "plain")
+    assert without.bc_schedule is None and without.alg.bc_teacher is None and "bc_loss" not in without.last_loss
+    for ov, needle in (("bc_coef=-1", "bc_coef"), ("bc_teacher=stand", "bc_teacher"), ("bc_iterations=-2", "bc_iterations"),
+                       ("bc_push_weight=0", "bc_push_weight")):
+        with pytest.raises(ConfigError, match=needle):
+            train(compose(["bc_coef=1", ov, "num_envs=4", "terrain=plane", *TINY_PPO]), str(tmp_path / "h3"), [ov])
 
 
 @pytest.mark.parametrize("edit, needle", [

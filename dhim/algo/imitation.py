@@ -116,6 +116,11 @@ class DHDAgger(Distillation):
         self.teacher_acted = torch.zeros(t, n, dtype=torch.bool, device=device)
         #: per sample, its weight in the behaviour loss: push_weight on the teacher's push-off steps
         self.weights = torch.ones(t, n, device=device)
+        #: the round's closed-loop label error: sums of the squared error (action units, mean over the 12
+        #: joints) of the student's mean against the teacher's label where the student acted, all steps and
+        #: the push-off's, with their counts. At beta 0.1 the aggregate's loss hides this error (4-30 times
+        #: larger on the student's own trajectories, docs/imitation.md)
+        self.own_err = torch.zeros(4, device=device)
         self.last_obs: TensorDict | None = None
         #: the aggregate: rounds stacked along time, [T_total, N] (obs, labels, dones, loss weights)
         self.data: dict | None = None
@@ -131,6 +136,9 @@ class DHDAgger(Distillation):
         actions = torch.where(use_teacher.unsqueeze(-1), teacher, student)
         self.teacher_acted[self.storage.step] = use_teacher
         pushing = self._raw_teacher.controller.pushing_now  # the teacher's push-off steps weigh push_weight
+        own = (~use_teacher).float()
+        err = (self._raw_student.output_mean - teacher).square().mean(-1) * own
+        self.own_err += torch.stack([err.sum(), own.sum(), (err * pushing).sum(), (own * pushing).sum()])
         self.weights[self.storage.step] = torch.where(pushing, torch.full_like(self.weights[0], self.cfg.push_weight),
                                                       torch.ones_like(self.weights[0]))
         self.transition.actions = actions
@@ -192,6 +200,10 @@ class DHDAgger(Distillation):
             stats.update(_to_floats(self._fit_estimator()))  # one host read
         stats.update(self._fit_actor(final))
         stats["teacher_share"] = float(self.teacher_acted.float().mean())
+        e = self.own_err.tolist()
+        stats["own_err"] = e[0] / e[1] if e[1] else float("nan")
+        stats["own_err_push"] = e[2] / e[3] if e[3] else float("nan")
+        self.own_err.zero_()
         st.clear()
         return stats
 
@@ -409,7 +421,8 @@ class ImitationRunner:
             self.history.append(row)
             est = f" | est {losses['est_total']:.3f} (mse h {losses['mse_h']:.4f})" if "est_total" in losses else ""
             print_fn(f"round {r + 1}/{end} | beta {alg.beta:.2f} | samples {int(losses['samples'])} | behavior "
-                     f"{losses['behavior']:.4f} (end {losses['behavior_end']:.4f}) | value {losses['value']:.3f}{est} | "
+                     f"{losses['behavior']:.4f} (end {losses['behavior_end']:.4f}) | own {losses['own_err']:.3f} (push "
+                     f"{losses['own_err_push']:.3f}) | value {losses['value']:.3f}{est} | "
                      f"jumps/20s {st.jumps_per_20s:.1f} | falls/20s {st.falls_per_20s:.2f} | apex err {st.apex_err_m:.3f} m | landing "
                      f"{100 * st.landing_success:.0f}% | {t1 - t0:.0f}+{t2 - t1:.0f} s", flush=True)
             if self.log_dir is not None and ((r + 1) % ic.save_interval == 0 or r + 1 == end):

@@ -179,6 +179,55 @@ class DHPPO(PPO):
         if isinstance(normalizer, nn.Module):
             normalizer.train(not frozen and self._raw_actor.training)
 
+    # --- a teacher's behaviour-cloning term in PPO's loss (train.py bc_coef=...) ---------------------
+    bc_teacher: nn.Module | None = None
+    """A scripted teacher (dhim.algo.imitation.ScriptedTeacher) labelling every rollout state, or None."""
+    bc_coef: float = 0.0
+    """The weight of the behaviour-cloning term this update (the runner sets it per iteration)."""
+
+    def set_bc_teacher(self, teacher: nn.Module, push_weight: float = 1.0) -> None:
+        """Have ``teacher`` label every state of the rollouts (called once per env step in ``act``; it
+        reads the env's privileged state and keeps its own clocks, reset with the worlds) and add
+        ``bc_coef`` x its behaviour-cloning loss to PPO's: in every PPO minibatch, the weighted MSE of
+        the actor's mean against the labels on as many samples drawn at random from the rollout (the
+        teacher's push-off steps weigh ``push_weight``, as in dhim.algo.imitation). A warm start for a
+        fine-tune of an imitation (DAPG-style augmented loss): PPO improves the policy while the term
+        holds it near the teacher, and its weight decays to 0 over the run (the runner's schedule)."""
+        if not self._sync_free_ppo():
+            raise ConfigError("bc_coef: the behaviour-cloning term needs dhim's own PPO loop (a feed-forward actor, "
+                              "no RND or symmetry, a fused Adam/AdamW optimizer)")
+        st = self.storage
+        self.bc_teacher = teacher
+        self.bc_push_weight = float(push_weight)
+        self._bc_labels = torch.zeros(st.num_transitions_per_env, st.num_envs, st.actions.shape[-1], device=self.device)
+        self._bc_weights = torch.ones(st.num_transitions_per_env, st.num_envs, device=self.device)
+        self._bc_generator = torch.Generator(device=self.device)
+        self._bc_generator.manual_seed(0xBC)
+
+    def act(self, obs: TensorDict) -> torch.Tensor:
+        actions = super().act(obs)
+        if self.bc_teacher is not None:
+            step = self.storage.step
+            self._bc_labels[step] = self.bc_teacher(obs)
+            pushing = self.bc_teacher.controller.pushing_now.float()
+            self._bc_weights[step] = 1.0 + (self.bc_push_weight - 1.0) * pushing
+        return actions
+
+    def process_env_step(self, obs: TensorDict, rewards: torch.Tensor, dones: torch.Tensor,
+                         extras: dict[str, torch.Tensor]) -> None:
+        super().process_env_step(obs, rewards, dones, extras)
+        if self.bc_teacher is not None:
+            self.bc_teacher.reset(dones)
+
+    def _bc_loss(self, obs: TensorDict, labels: torch.Tensor, weights: torch.Tensor, n: int) -> torch.Tensor:
+        """The behaviour-cloning loss on ``n`` rollout samples drawn at random (flat ``obs`` / ``labels``
+        / ``weights``): the weighted mean over samples of the MSE over the joints of the actor's mean."""
+        idx = torch.randint(labels.shape[0], (n,), device=self.device, generator=self._bc_generator)
+        actor = self._raw_actor
+        mean = actor.distribution.deterministic_output(actor.mlp(actor.get_latent(obs[idx])))
+        w = weights[idx]
+        return ((mean - labels[idx]).square().mean(-1) * w).sum() / w.sum()
+
     def update(self) -> dict[str, float]:
         """PPO on the policy that collected the rollout, then the estimator (see the module doc)."""
         if not self._sync_free_ppo():
@@ -239,6 +288,10 @@ class DHPPO(PPO):
             group["lr"] = lr_opt
         sums = torch.zeros(3, device=self.device)
         first_kl = None
+        bc = self.bc_teacher is not None and self.bc_coef > 0.0 and not self.actor_frozen
+        if bc:
+            bc_data = (self.storage.observations.flatten(0, 1), self._bc_labels.flatten(0, 1), self._bc_weights.flatten())
+            bc_sum = torch.zeros((), device=self.device)
         with self.timer("ppo_update"):
             for batch in self.storage.mini_batch_generator(self.num_mini_batches, self.num_learning_epochs):
                 if self.normalize_advantage_per_mini_batch and batch.advantages.numel() > 1:
@@ -278,6 +331,10 @@ class DHPPO(PPO):
                     else:
                         value_loss = (batch.returns - values).pow(2).mean()
                     loss = surrogate_loss + self.value_loss_coef * value_loss - self.entropy_coef * entropy.mean()
+                    if bc:
+                        bc_loss = self._bc_loss(*bc_data, batch.actions.shape[0])
+                        loss = loss + self.bc_coef * bc_loss
+                        bc_sum += bc_loss.detach().float()
                 self.optimizer.zero_grad()
                 loss.backward()
                 if self.is_multi_gpu:
@@ -291,6 +348,8 @@ class DHPPO(PPO):
             self.critic.update_normalization(obs)  # type: ignore
         num_updates = self.num_learning_epochs * self.num_mini_batches
         stats = dict(zip(("value", "surrogate", "entropy"), sums / num_updates))
+        if bc:
+            stats["bc_loss"] = bc_sum / num_updates
         if first_kl is not None and self.estimator is not None:
             stats["kl_before_ppo"] = first_kl
         stats["learning_rate"] = lr
