@@ -230,7 +230,8 @@ def test_bad_imitation_keys_fail_naming_them():
 
     for ov, needle in (("imitation.teacher=stand", "imitation.teacher"), ("imitation.beta=[1.5]", "imitation.beta"),
                        ("imitation.student_std=0", "imitation.student_std"),
-                       ("imitation.final_actor_steps=-1", "imitation.final_actor_steps")):
+                       ("imitation.final_actor_steps=-1", "imitation.final_actor_steps"),
+                       ("imitation.teacher_push_hold_steps=11", "imitation.teacher_push_hold_steps")):
         with pytest.raises(ConfigError, match=needle.replace(".", r"\.")):
             split_config(compose([ov], config_name="imitate"))
 
@@ -293,6 +294,22 @@ def test_a_teacher_that_pushes_until_liftoff_goes_on_pushing_on_the_ground():
         else:
             assert not ctrl.pushing_now.any()
             assert a.abs().max() < 0.2  # the nominal pose
+
+
+def test_a_teacher_that_holds_its_push_labels_the_extension_past_the_push_off():
+    """push_hold_steps: the extension (a push-off step) for that many steps past the push-off's
+    extend_steps, without the lift-off rule (push_until_liftoff off); then the nominal pose."""
+    ctrl = _standing_teacher(push_hold_steps=3)
+    after_push = ctrl.crouch_steps + ctrl.extend_steps
+    ctrl.since_touchdown[:] = torch.tensor([after_push + 1, after_push + 2])  # the call advances the clock by 1
+    a = ctrl()
+    assert ctrl.pushing_now.tolist() == [True, False]
+    extend = ctrl.push[0].clamp(min=0.6) * ctrl.extend_unit
+    hips_calves = [i for i in range(12) if i % 3 != 1]  # the thighs add pronk_fwd's lean
+    assert (a[0] - extend)[hips_calves].abs().max() < 0.2
+    assert a[1].abs().max() < 0.2  # past the hold: the nominal pose
+    with pytest.raises(ValueError, match="push_hold_steps"):
+        _standing_teacher(push_hold_steps=11)
 
 
 def test_pronk_fwd_travels_along_its_heading_whatever_its_yaw():

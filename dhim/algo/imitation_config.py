@@ -32,6 +32,10 @@ class ImitationCfg:
     #: number of steps (ScriptedController.push_until_liftoff): the label a student that pushed late or
     #: weakly needs is "push", where the clock said "hold the nominal pose"
     teacher_pushes_until_liftoff: bool = False
+    #: the teacher's extension is held this many steps past its push-off, on the ground or in the air
+    #: (ScriptedController.push_hold_steps): the label's drop to the nominal pose no longer comes at the
+    #: lift-off, which the student cannot see
+    teacher_push_hold_steps: int = 0
     rounds: int = 12
     #: policy steps per world per round (50 Hz); the rollout is num_envs x steps_per_round samples
     steps_per_round: int = 250
@@ -91,6 +95,9 @@ class ImitationCfg:
             v = getattr(self, key)
             if int(v) != v or v < (0 if key == "rounds" else 1):
                 raise ConfigError(f"{path}.{key} must be a positive integer, got {v!r}")
+        if int(self.teacher_push_hold_steps) != self.teacher_push_hold_steps or not 0 <= self.teacher_push_hold_steps <= 10:
+            raise ConfigError(f"{path}.teacher_push_hold_steps must be an integer in [0, 10] (the teacher's retry), "
+                              f"got {self.teacher_push_hold_steps!r}")
         if int(self.final_actor_steps) != self.final_actor_steps or self.final_actor_steps < 0:
             raise ConfigError(f"{path}.final_actor_steps must be an integer >= 0, got {self.final_actor_steps!r}")
         if self.estimator_steps < 0:

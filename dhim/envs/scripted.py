@@ -90,7 +90,8 @@ class ScriptedController:
     world's v_x^cmd (LEAN_PER_MPS), corrected after every landing."""
 
     def __init__(self, env, behaviours: list[str], push: float | None = None, stand_s: float = 0.5,
-                 rear_scale: float = 1.6, adapt: bool = True, push_until_liftoff: bool = False):
+                 rear_scale: float = 1.6, adapt: bool = True, push_until_liftoff: bool = False,
+                 push_hold_steps: int = 0):
         bad = sorted(set(behaviours) - set(BEHAVIOURS))
         if bad:
             raise ValueError(f"unknown behaviour {bad[0]!r} (known: {', '.join(BEHAVIOURS)})")
@@ -106,6 +107,12 @@ class ScriptedController:
         #: pronk lifts off within the extend_steps, so it moves as without; a student that pushed late or
         #: weakly is told to keep pushing rather than to hold the nominal pose on the ground
         self.push_until_liftoff = bool(push_until_liftoff)
+        #: the pronks' extension is held this many steps past the push-off's extend_steps, on the ground or
+        #: in the air (then the nominal pose): the pose of the legs barely changes a flight, and a student,
+        #: which cannot see the lift-off, is not told to drop its push at a moment it cannot tell
+        if int(push_hold_steps) != push_hold_steps or not 0 <= push_hold_steps <= RETRY_STEPS:
+            raise ValueError(f"push_hold_steps must be an integer in [0, {RETRY_STEPS}], got {push_hold_steps!r}")
+        self.push_hold_steps = int(push_hold_steps)
         dev = env.device
         self.kind = torch.tensor([BEHAVIOURS.index(b) for b in behaviours], device=dev)
         self.scale = 1.0 / env.cfg.action_scale
@@ -195,7 +202,7 @@ class ScriptedController:
         extend = p.clamp(min=0.6) * self.extend_unit
         crouch = (p / 0.6).clamp(max=1.0) * self.crouch
         crouching = (k >= 0) & (k < self.crouch_steps)
-        pushing = (k >= self.crouch_steps) & (k < self.crouch_steps + self.extend_steps)
+        pushing = (k >= self.crouch_steps) & (k < self.crouch_steps + self.extend_steps + self.push_hold_steps)
         if self.push_until_liftoff:
             after = self.crouch_steps + self.extend_steps
             pushing = pushing | ((k >= after) & (k < after + RETRY_STEPS) & contact.unsqueeze(-1))
