@@ -20,6 +20,8 @@ init: null            # a run dir or a model_*.pt to start a NEW run from: its a
                       #  and critic (e.g. dhim-imitate's); fresh optimizers, lr schedule and iteration 0
 init_std: null        # with init: the action std to start from (null: the checkpoint's)
 init_freeze_actor: 0  # with init: hold the policy fixed for this many iterations while the critic settles
+init_hold_inputs: false  # true: the estimator and the actor's o_t normalizer stay as loaded (no update, no
+                      #  statistics): PPO trains the MLP on the latent it was fit on (fine-tunes of an imitation)
 bc_coef: 0.0          # > 0: a scripted teacher labels every rollout state and PPO's loss adds bc_coef x the
                       #  actor mean's MSE to its labels (keeps a fine-tuned imitation from being unlearned)
 bc_iterations: 0      # the weight decays linearly to 0 over this many iterations after the actor's release (0: constant)

@@ -28,7 +28,7 @@ CPU_DEFAULT_NUM_ENVS = 16
 GPU_DEFAULT_NUM_ENVS = 4096
 TOP_LEVEL_KEYS = {"task", "terrain", "reward", "sim2real", "estimator", "algo", "num_envs", "max_iterations",
                   "seed", "device", "resume", "save_interval", "log_dir", "time_limit_min", "allow_unfixed_hfield",
-                  "init", "init_std", "init_freeze_actor", "bc_coef", "bc_iterations", "bc_teacher", "bc_push_weight"}
+                  "init", "init_std", "init_freeze_actor", "init_hold_inputs", "bc_coef", "bc_iterations", "bc_teacher", "bc_push_weight"}
 #: the behaviour-cloning term of a PPO run (train.py bc_coef=..., DHPPO.set_bc_teacher)
 BC_KEYS = ("bc_coef", "bc_iterations", "bc_teacher", "bc_push_weight")
 

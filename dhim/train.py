@@ -136,8 +136,8 @@ class DhimRunner(OnPolicyRunner):
         steps_per_it = self.cfg["num_steps_per_env"] * env.num_envs * self.gpu_world_size
         t_start = time.perf_counter()
         for it in range(start, end):
-            if self.freeze_actor_until and hasattr(alg, "freeze_actor"):
-                alg.freeze_actor(it < self.freeze_actor_until)
+            if (self.freeze_actor_until or getattr(alg, "inputs_held", False)) and hasattr(alg, "freeze_actor"):
+                alg.freeze_actor(it < self.freeze_actor_until)  # (re)applies inputs_held to the normalizer
             if self.bc_schedule is not None:
                 alg.bc_coef = self.bc_coef_at(it)
             _sync(dev)
@@ -467,6 +467,12 @@ def train(cfg: DictConfig, run_dir: str, overrides: list[str] | None = None) -> 
             print(f"[dhim] init from {init} ({how}): actor, estimator, normalizers and critic loaded; fresh "
                   f"optimizers and lr schedule; action std {action_std(runner.alg.actor):.3f}; the policy held "
                   f"fixed for {runner.freeze_actor_until} iterations", flush=True)
+        if cfg.get("init_hold_inputs"):
+            runner.alg.hold_inputs(True)
+            print("[dhim] the actor's inputs held as loaded: no estimator update, no o_t normalizer statistics",
+                  flush=True)
+            if ckpt is None:
+                runner.provenance["init_hold_inputs"] = True
         if float(cfg.get("bc_coef") or 0.0) > 0.0:
             runner.use_bc_teacher(str(cfg.bc_teacher), float(cfg.bc_coef), int(cfg.bc_iterations),
                                   float(cfg.bc_push_weight), start=int(cfg.get("init_freeze_actor") or 0))

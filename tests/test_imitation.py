@@ -129,14 +129,15 @@ def test_init_fine_tunes_it_as_a_new_run_with_the_policy_held_for_k_iterations(d
 def test_a_fine_tune_with_the_teachers_bc_term_moves_the_actor_toward_its_labels(dagger, tmp_path):
     """bc_coef: the teacher labels every rollout state, PPO's loss adds the behaviour-cloning term, the
     weight follows its schedule, and a heavy term pulls the actor's mean toward the labels of its own
-    rollout; bad bc keys fail naming them."""
+    rollout; bad bc keys fail naming them. init_hold_inputs keeps the estimator and the o_t normalizer
+    as loaded."""
     from dhim.checkpoint import find_checkpoint, load_checkpoint
     from dhim.train import train
 
     _, run = dagger
 
-    def fine_tune(coef: float, name: str):
-        ov = [f"init={run}", "init_std=0.05", f"bc_coef={coef}", "bc_iterations=4", "num_envs=4", "max_iterations=2",
+    def fine_tune(coef: float, name: str, *extra: str):
+        ov = [*extra, f"init={run}", "init_std=0.05", f"bc_coef={coef}", "bc_iterations=4", "num_envs=4", "max_iterations=2",
               "algo.algorithm.schedule=fixed", "algo.algorithm.learning_rate=1e-3", "terrain=plane", *TINY_PPO,
               "algo.algorithm.num_learning_epochs=10", f"log_dir={tmp_path / name}"]
         torch.manual_seed(0)
@@ -166,8 +167,19 @@ def test_a_fine_tune_with_the_teachers_bc_term_moves_the_actor_toward_its_labels
     ck = load_checkpoint(find_checkpoint(str(tmp_path / "bc")))
     assert ck["provenance"]["bc"] == {"bc_coef": 1000.0, "bc_iterations": 4, "bc_teacher": "pronk_fwd",
                                       "bc_push_weight": 4.0}
-    without = fine_tune(0.0, "plain")
+    without = fine_tune(0.0, "plain", "init_hold_inputs=true")
     assert without.bc_schedule is None and without.alg.bc_teacher is None and "bc_loss" not in without.last_loss
+    # init_hold_inputs: the estimator and the o_t normalizer exactly as loaded, while PPO moved the MLP
+    held = without.alg._raw_actor.state_dict()
+    for k, v in start.items():
+        if k.startswith(("estimator.", "obs_normalizer.")):
+            assert torch.equal(held[k], v), k
+    assert any(not torch.equal(held[k], v) for k, v in start.items() if k.startswith("mlp."))
+    assert not any(k.startswith("est_") for k in without.last_loss)  # no estimator update
+    assert load_checkpoint(find_checkpoint(str(tmp_path / "plain")))["provenance"]["init_hold_inputs"] is True
+    # ... and without it the estimator trains
+    assert "est_total" in with_bc.last_loss
+    assert any(not torch.equal(after[k], v) for k, v in start.items() if k.startswith("estimator.short_encoder"))
     for ov, needle in (("bc_coef=-1", "bc_coef"), ("bc_teacher=stand", "bc_teacher"), ("bc_iterations=-2", "bc_iterations"),
                        ("bc_push_weight=0", "bc_push_weight")):
         with pytest.raises(ConfigError, match=needle):

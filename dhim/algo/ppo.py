@@ -177,7 +177,22 @@ class DHPPO(PPO):
                 p.requires_grad_(not frozen)
         normalizer = getattr(self._raw_actor, "obs_normalizer", None)
         if isinstance(normalizer, nn.Module):
-            normalizer.train(not frozen and self._raw_actor.training)
+            normalizer.train(not (frozen or self.inputs_held) and self._raw_actor.training)
+
+    inputs_held: bool = False
+    """While True (``hold_inputs``), the actor's inputs stay as they are: no estimator update, no o_t
+    normalizer statistics; PPO trains the MLP (and std) on them."""
+
+    def hold_inputs(self, held: bool) -> None:
+        """Keep what the actor's MLP reads exactly as it is — the estimator's latent (no estimator
+        update) and the o_t normalizer (eval mode) — while PPO trains the MLP (``train.py
+        init_hold_inputs=true``). The estimator's own update moves the latent the MLP was fit on: in
+        a CPU fine-tune of the imitation at lr 1e-5 the MLP could not follow it, the MSE to the
+        teacher's labels stayed at 0.56-0.83 (0.25-0.38 with the estimator held) and the pronk decayed
+        to standing within 60 free iterations (docs/imitation.md). Call ``freeze_actor`` after it (the
+        runner does, every iteration) to apply it to the normalizer."""
+        self.inputs_held = bool(held)
+        self.freeze_actor(self.actor_frozen)
 
     # --- a teacher's behaviour-cloning term in PPO's loss (train.py bc_coef=...) ---------------------
     bc_teacher: nn.Module | None = None
@@ -239,7 +254,7 @@ class DHPPO(PPO):
                 obs_sub, old_sub = self._kl_subsample(data)
                 after_ppo = self._distribution_params(obs_sub)
                 stats["kl_ppo"] = self._kl(old_sub, after_ppo)
-            if not self.actor_frozen:
+            if not (self.actor_frozen or self.inputs_held):
                 with self.timer("estimator_update"):
                     stats.update(self._update_estimator(data))
             with self.timer("kl_logged"):
@@ -269,7 +284,7 @@ class DHPPO(PPO):
         loss_dict = super().update()
         after_ppo = self._distribution_params(obs_sub)
         stats["kl_ppo"] = self._kl(old_sub, after_ppo)
-        if not self.actor_frozen:
+        if not (self.actor_frozen or self.inputs_held):
             stats.update(self._update_estimator(data))
         stats["kl_estimator"] = self._kl(after_ppo, self._distribution_params(obs_sub))
         loss_dict.update(_to_floats(stats))
