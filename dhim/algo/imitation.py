@@ -73,6 +73,11 @@ class ScriptedTeacher(nn.Module):
         if dones is not None:
             self.controller.reset(dones.bool())
 
+    def loss_weights(self, push_weight: float) -> torch.Tensor:
+        """(N,) each world's weight of the last action in a behaviour loss: ``push_weight`` on the
+        teacher's push-off steps (rare, and they set a pronk's height), 1 elsewhere."""
+        return 1.0 + (float(push_weight) - 1.0) * self.controller.pushing_now.float()
+
 
 def gae_returns(rewards: torch.Tensor, dones: torch.Tensor, time_outs: torch.Tensor, values: torch.Tensor,
                 last_values: torch.Tensor, gamma: float, lam: float) -> torch.Tensor:
@@ -136,12 +141,11 @@ class DHDAgger(Distillation):
         use_teacher = torch.rand(student.shape[0], device=self.device, generator=self.generator) < self.beta
         actions = torch.where(use_teacher.unsqueeze(-1), teacher, student)
         self.teacher_acted[self.storage.step] = use_teacher
-        pushing = self._raw_teacher.controller.pushing_now  # the teacher's push-off steps weigh push_weight
+        pushing = self._raw_teacher.controller.pushing_now
         own = (~use_teacher).float()
         err = (self._raw_student.output_mean - teacher).square().mean(-1) * own
         self.own_err += torch.stack([err.sum(), own.sum(), (err * pushing).sum(), (own * pushing).sum()])
-        self.weights[self.storage.step] = torch.where(pushing, torch.full_like(self.weights[0], self.cfg.push_weight),
-                                                      torch.ones_like(self.weights[0]))
+        self.weights[self.storage.step] = self._raw_teacher.loss_weights(self.cfg.push_weight)
         self.transition.actions = actions
         self.transition.privileged_actions = teacher
         self.transition.observations = obs

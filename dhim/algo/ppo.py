@@ -224,8 +224,7 @@ class DHPPO(PPO):
         if self.bc_teacher is not None:
             step = self.storage.step
             self._bc_labels[step] = self.bc_teacher(obs)
-            pushing = self.bc_teacher.controller.pushing_now.float()
-            self._bc_weights[step] = 1.0 + (self.bc_push_weight - 1.0) * pushing
+            self._bc_weights[step] = self.bc_teacher.loss_weights(self.bc_push_weight)
         return actions
 
     def process_env_step(self, obs: TensorDict, rewards: torch.Tensor, dones: torch.Tensor,
