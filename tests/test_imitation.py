@@ -243,7 +243,8 @@ def test_bad_imitation_keys_fail_naming_them():
     for ov, needle in (("imitation.teacher=stand", "imitation.teacher"), ("imitation.beta=[1.5]", "imitation.beta"),
                        ("imitation.student_std=0", "imitation.student_std"),
                        ("imitation.final_actor_steps=-1", "imitation.final_actor_steps"),
-                       ("imitation.teacher_push_hold_steps=11", "imitation.teacher_push_hold_steps")):
+                       ("imitation.teacher_push_hold_steps=11", "imitation.teacher_push_hold_steps"),
+                       ("imitation.teacher_h_offset=0.5", "imitation.teacher_h_offset")):
         with pytest.raises(ConfigError, match=needle.replace(".", r"\.")):
             split_config(compose([ov], config_name="imitate"))
 
@@ -322,6 +323,26 @@ def test_a_teacher_that_holds_its_push_labels_the_extension_past_the_push_off():
     assert a[1].abs().max() < 0.2  # past the hold: the nominal pose
     with pytest.raises(ValueError, match="push_hold_steps"):
         _standing_teacher(push_hold_steps=11)
+
+
+def test_a_teacher_with_a_height_offset_pushes_harder_and_flies_higher():
+    """h_offset: the push-off is sized for h_cmd + h_offset (at the start and after a reset), and the
+    pronk it drives flies higher than the one for h_cmd (the same worlds, one cycle each)."""
+    from dhim.envs.scripted import push_for_h_cmd
+
+    apex = {}
+    for off in (0.0, 0.15):
+        ctrl = _standing_teacher(h_offset=off)
+        env = ctrl.env
+        assert torch.allclose(ctrl.push, push_for_h_cmd(env.h_cmd + off))
+        ctrl.reset(torch.tensor([True, False]))
+        assert torch.allclose(ctrl.push, push_for_h_cmd(env.h_cmd + off))
+        top = torch.zeros(2)
+        for _ in range(100):  # the stand (0.5 s), a crouch, the push and the flight
+            env.step(ctrl())
+            top = torch.maximum(top, env.base_pos[:, 2])
+        apex[off] = top
+    assert (apex[0.15] > apex[0.0] + 0.05).all(), apex
 
 
 def test_pronk_fwd_travels_along_its_heading_whatever_its_yaw():

@@ -36,6 +36,10 @@ class ImitationCfg:
     #: (ScriptedController.push_hold_steps): the label's drop to the nominal pose no longer comes at the
     #: lift-off, which the student cannot see
     teacher_push_hold_steps: int = 0
+    #: the teacher's push-off is sized for an apex of h_cmd + this [m] (ScriptedController.h_offset), in
+    #: its labels and its executed steps; the student still sees h_cmd. The student's push is a short
+    #: copy of its labels (apex ~0.11 m below h_cmd, docs/imitation.md): a harder push in the labels
+    teacher_h_offset: float = 0.0
     rounds: int = 12
     #: policy steps per world per round (50 Hz); the rollout is num_envs x steps_per_round samples
     steps_per_round: int = 250
@@ -98,6 +102,9 @@ class ImitationCfg:
         if int(self.teacher_push_hold_steps) != self.teacher_push_hold_steps or not 0 <= self.teacher_push_hold_steps <= 10:
             raise ConfigError(f"{path}.teacher_push_hold_steps must be an integer in [0, 10] (the teacher's retry), "
                               f"got {self.teacher_push_hold_steps!r}")
+        if not -0.2 <= self.teacher_h_offset <= 0.3:
+            raise ConfigError(f"{path}.teacher_h_offset must be in [-0.2, 0.3] m (the push-off's range), "
+                              f"got {self.teacher_h_offset!r}")
         if int(self.final_actor_steps) != self.final_actor_steps or self.final_actor_steps < 0:
             raise ConfigError(f"{path}.final_actor_steps must be an integer >= 0, got {self.final_actor_steps!r}")
         if self.estimator_steps < 0:

@@ -91,7 +91,7 @@ class ScriptedController:
 
     def __init__(self, env, behaviours: list[str], push: float | None = None, stand_s: float = 0.5,
                  rear_scale: float = 1.6, adapt: bool = True, push_until_liftoff: bool = False,
-                 push_hold_steps: int = 0):
+                 push_hold_steps: int = 0, h_offset: float = 0.0):
         bad = sorted(set(behaviours) - set(BEHAVIOURS))
         if bad:
             raise ValueError(f"unknown behaviour {bad[0]!r} (known: {', '.join(BEHAVIOURS)})")
@@ -113,6 +113,9 @@ class ScriptedController:
         if int(push_hold_steps) != push_hold_steps or not 0 <= push_hold_steps <= RETRY_STEPS:
             raise ValueError(f"push_hold_steps must be an integer in [0, {RETRY_STEPS}], got {push_hold_steps!r}")
         self.push_hold_steps = int(push_hold_steps)
+        #: the pronks' push-off is sized (and, adapting, corrected) for an apex of h_cmd + h_offset [m]: a
+        #: teacher whose student copies its push short (imitation's teacher_h_offset) labels a harder one
+        self.h_offset = float(h_offset)
         dev = env.device
         self.kind = torch.tensor([BEHAVIOURS.index(b) for b in behaviours], device=dev)
         self.scale = 1.0 / env.cfg.action_scale
@@ -122,7 +125,7 @@ class ScriptedController:
         n = env.num_envs
         self.follow_h_cmd = push is None
         #: push-off strength p per world: extension scale max(p, 0.6), crouch depth min(1, p / 0.6)
-        self.push = push_for_h_cmd(env.h_cmd) if self.follow_h_cmd else torch.full((n,), float(push), device=dev)
+        self.push = push_for_h_cmd(env.h_cmd + self.h_offset) if self.follow_h_cmd else torch.full((n,), float(push), device=dev)
         # rear: hind legs extended, front legs push then tuck
         self.rear_load = _pose(_CROUCH, (0, 1)).to(dev) * self.scale
         self.rear_push = _pose(tuple(0.5 * x for x in _EXTEND), (0, 1)).to(dev) * self.scale
@@ -165,14 +168,14 @@ class ScriptedController:
         self.pitch_shift = torch.where(mask, torch.zeros_like(self.pitch_shift), self.pitch_shift)
         self.cycle_xy = torch.where(mask.unsqueeze(-1), env.base_pos[:, :2], self.cycle_xy)
         if self.follow_h_cmd:  # a new episode's h_cmd: the push-off starts from its guess again
-            self.push = torch.where(mask, push_for_h_cmd(env.h_cmd), self.push)
+            self.push = torch.where(mask, push_for_h_cmd(env.h_cmd + self.h_offset), self.push)
         self.cycle_steps = torch.where(mask, torch.zeros_like(self.cycle_steps), self.cycle_steps)
         self.landed = self.landed & ~mask
 
     def __call__(self) -> torch.Tensor:
         env, n = self.env, self.env.num_envs
         if self.follow_h_cmd and self.adapt:  # a jump landed at the last step: correct the push-off by its apex error
-            err = env.h_cmd - env.apex_h
+            err = env.h_cmd + self.h_offset - env.apex_h
             self.push = torch.where(env.last_jump_ended, (self.push + PUSH_GAIN * err).clamp(0.3, 1.3), self.push)
         # pronk_fwd: a jump landed at the last step: the mean forward speed since the landing before
         # corrects the lean, the touchdown pitch shifts it between front and rear
