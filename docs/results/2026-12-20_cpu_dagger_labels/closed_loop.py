@@ -1,5 +1,5 @@
-"""The student replayed on the plane with the teacher labelling alongside (as play.py: v_x^cmd 0.5,
-h_cmd mid-range, the checkpoint's sim2real): per phase of the teacher's clock, the projection of the
+"""The student replayed on the plane with the teacher labelling alongside (v_x^cmd 0.5 and h_cmd
+mid-range as play.py; sim2real: the checkpoint's unless given, where play.py's default is none): per phase of the teacher's clock, the projection of the
 student's action on the teacher's, a.l/|l|^2, the mean squared error, and the apexes of the jumps.
 
     python docs/results/2026-12-20_cpu_dagger_labels/closed_loop.py CHECKPOINT [NUM_WORLDS] [STEPS] [SIM2REAL] [SPEED]
@@ -14,7 +14,7 @@ from dhim.inference import eval_h_cmd, load_policy
 ckpt = sys.argv[1]
 n = int(sys.argv[2]) if len(sys.argv) > 2 else 16
 steps = int(sys.argv[3]) if len(sys.argv) > 3 else 500
-sim2real = sys.argv[4] if len(sys.argv) > 4 else None  # None: the checkpoint's (dr_pd), as play.py
+sim2real = sys.argv[4] if len(sys.argv) > 4 else None  # None: the checkpoint's (dr_pd); play.py replays under "none"
 speed = float(sys.argv[5]) if len(sys.argv) > 5 else 0.5
 pol = load_policy(ckpt, device="cpu", num_envs=n, terrain="plane", sim2real=sim2real)
 env = pol.env
