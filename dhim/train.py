@@ -315,17 +315,26 @@ class DhimRunner(OnPolicyRunner):
         return ck
 
 
+    def bc_labels(self) -> dict:
+        """The scripted teacher's label options for a behaviour-cloning term: those of the imitation this
+        run started from (``init=``; kept in the provenance, so a resume gets them too), so that PPO is
+        held to the labels its actor was fit on; for a run not started from an imitation, the push-off
+        labelled until the lift-off, no hold, no height offset. Never the per-landing corrections."""
+        imitation = (self.provenance.get("init_provenance") or {}).get("imitation") or {}
+        return {"push_until_liftoff": bool(imitation.get("teacher_pushes_until_liftoff", True)),
+                "push_hold_steps": int(imitation.get("teacher_push_hold_steps", 0)),
+                "h_offset": float(imitation.get("teacher_h_offset", 0.0))}
+
     def use_bc_teacher(self, teacher: str, coef: float, iterations: int = 0, push_weight: float = 4.0,
                        start: int = 0) -> None:
         """Add a scripted teacher's behaviour-cloning term to PPO's loss (``train.py bc_coef=c``,
-        DHPPO.set_bc_teacher): the teacher labels every rollout state (its push-off labelled until the
-        lift-off, without its per-landing corrections: the labels of dhim-imitate's default student), and
-        the term weighs c from iteration ``start`` (the actor's release), decaying linearly to 0 over
-        ``iterations`` (0: c throughout). Keeps a fine-tuned imitation from being unlearned while PPO
-        improves it (docs/imitation.md)."""
+        DHPPO.set_bc_teacher): the teacher labels every rollout state (with ``bc_labels()``'s options,
+        without its per-landing corrections), and the term weighs c from iteration ``start`` (the actor's
+        release), decaying linearly to 0 over ``iterations`` (0: c throughout). Keeps a fine-tuned
+        imitation from being unlearned while PPO improves it (docs/imitation.md)."""
         from dhim.algo.imitation import ScriptedTeacher
 
-        self.alg.set_bc_teacher(ScriptedTeacher(self.env, teacher, adapt=False, push_until_liftoff=True),
+        self.alg.set_bc_teacher(ScriptedTeacher(self.env, teacher, adapt=False, **self.bc_labels()),
                                 push_weight=push_weight)
         self.bc_schedule = (float(coef), int(start), int(iterations))
 
@@ -476,9 +485,10 @@ def train(cfg: DictConfig, run_dir: str, overrides: list[str] | None = None) -> 
         if float(cfg.get("bc_coef") or 0.0) > 0.0:
             runner.use_bc_teacher(str(cfg.bc_teacher), float(cfg.bc_coef), int(cfg.bc_iterations),
                                   float(cfg.bc_push_weight), start=int(cfg.get("init_freeze_actor") or 0))
+            labels = ", ".join(f"{k} {v}" for k, v in runner.bc_labels().items())
             print(f"[dhim] behaviour-cloning term of the scripted {cfg.bc_teacher} in PPO's loss: weight "
                   f"{float(cfg.bc_coef):g}" + (f", to 0 over {int(cfg.bc_iterations)} iterations" if int(cfg.bc_iterations)
-                                               else " throughout"), flush=True)
+                                               else " throughout") + f"; its labels: {labels}", flush=True)
             if ckpt is None:
                 runner.provenance["bc"] = {k: cfg.get(k) for k in BC_KEYS}
         todo = int(cfg.max_iterations) - runner.current_learning_iteration

@@ -19,7 +19,8 @@ TINY_PPO = ["device=cpu", "algo.num_steps_per_env=8", "estimator.num_mini_batche
             "algo.algorithm.num_learning_epochs=1", "estimator.num_epochs=1"]
 TINY_DAGGER = ["device=cpu", "num_envs=4", "terrain=plane", "imitation.rounds=3", "imitation.steps_per_round=40",
                "imitation.beta=[1.0,0.5,0.0]", "imitation.actor_steps=40", "imitation.final_actor_steps=20",
-               "imitation.mini_batch_size=64", "imitation.critic_epochs=2", "imitation.save_interval=2"]
+               "imitation.mini_batch_size=64", "imitation.critic_epochs=2", "imitation.save_interval=2",
+               "imitation.teacher_push_hold_steps=2", "imitation.teacher_h_offset=0.05"]
 
 
 @pytest.fixture(scope="module")
@@ -159,6 +160,9 @@ def test_a_fine_tune_with_the_teachers_bc_term_moves_the_actor_toward_its_labels
     assert with_bc.bc_schedule == (1000.0, 0, 4)
     assert [with_bc.bc_coef_at(i) for i in range(6)] == [1000.0, 750.0, 500.0, 250.0, 0.0, 0.0]
     assert alg.bc_coef == 750.0 and alg.bc_teacher.behaviour == "pronk_fwd"
+    # it labels as the imitation's teacher did (TINY_DAGGER: the clock's push, held 2 steps, 0.05 m higher)
+    ctrl = alg.bc_teacher.controller
+    assert (ctrl.push_until_liftoff, ctrl.push_hold_steps, ctrl.h_offset, ctrl.adapt) == (False, 2, 0.05, False)
     assert "bc_loss" in with_bc.last_loss and with_bc.last_loss["bc_loss"] > 0
     # the labels are the teacher's pronk: its crouch / push-off, not the zero pose everywhere
     assert alg._bc_labels.abs().amax() > 1.0 and set(alg._bc_weights.unique().tolist()) <= {1.0, 4.0}
