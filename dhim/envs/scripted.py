@@ -125,7 +125,7 @@ class ScriptedController:
         n = env.num_envs
         self.follow_h_cmd = push is None
         #: push-off strength p per world: extension scale max(p, 0.6), crouch depth min(1, p / 0.6)
-        self.push = push_for_h_cmd(env.h_cmd + self.h_offset) if self.follow_h_cmd else torch.full((n,), float(push), device=dev)
+        self.push = self._push_guess() if self.follow_h_cmd else torch.full((n,), float(push), device=dev)
         # rear: hind legs extended, front legs push then tuck
         self.rear_load = _pose(_CROUCH, (0, 1)).to(dev) * self.scale
         self.rear_push = _pose(tuple(0.5 * x for x in _EXTEND), (0, 1)).to(dev) * self.scale
@@ -159,6 +159,11 @@ class ScriptedController:
         self.cycle_steps = torch.zeros(n, dtype=torch.long, device=dev)
         self.landed = torch.zeros(n, dtype=torch.bool, device=dev)
 
+    def _push_guess(self) -> torch.Tensor:
+        """(N,) the push-off strength each world starts an episode from: the calibrated guess for its
+        h_cmd + h_offset."""
+        return push_for_h_cmd(self.env.h_cmd + self.h_offset)
+
     def reset(self, mask: torch.Tensor) -> None:
         self.t = torch.where(mask, torch.zeros_like(self.t), self.t)
         self.since_touchdown = torch.where(mask, torch.full_like(self.t, -self.stand_steps), self.since_touchdown)
@@ -168,7 +173,7 @@ class ScriptedController:
         self.pitch_shift = torch.where(mask, torch.zeros_like(self.pitch_shift), self.pitch_shift)
         self.cycle_xy = torch.where(mask.unsqueeze(-1), env.base_pos[:, :2], self.cycle_xy)
         if self.follow_h_cmd:  # a new episode's h_cmd: the push-off starts from its guess again
-            self.push = torch.where(mask, push_for_h_cmd(env.h_cmd + self.h_offset), self.push)
+            self.push = torch.where(mask, self._push_guess(), self.push)
         self.cycle_steps = torch.where(mask, torch.zeros_like(self.cycle_steps), self.cycle_steps)
         self.landed = self.landed & ~mask
 
