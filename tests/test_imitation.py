@@ -20,7 +20,8 @@ TINY_PPO = ["device=cpu", "algo.num_steps_per_env=8", "estimator.num_mini_batche
 TINY_DAGGER = ["device=cpu", "num_envs=4", "terrain=plane", "imitation.rounds=3", "imitation.steps_per_round=40",
                "imitation.beta=[1.0,0.5,0.0]", "imitation.actor_steps=40", "imitation.final_actor_steps=20",
                "imitation.mini_batch_size=64", "imitation.critic_epochs=2", "imitation.save_interval=2",
-               "imitation.teacher_push_hold_steps=2", "imitation.teacher_h_offset=0.05"]
+               "imitation.teacher_pushes_until_liftoff=false", "imitation.teacher_push_hold_steps=2",
+               "imitation.teacher_h_offset=0.05"]
 
 
 @pytest.fixture(scope="module")
@@ -251,6 +252,23 @@ def test_bad_imitation_keys_fail_naming_them():
                        ("imitation.teacher_h_offset=0.5", "imitation.teacher_h_offset")):
         with pytest.raises(ConfigError, match=needle.replace(".", r"\.")):
             split_config(compose([ov], config_name="imitate"))
+
+
+def test_the_imitation_defaults_are_the_shipped_checkpoints_recipe():
+    """`python scripts/imitate.py` (no keys) runs the imitation that made checkpoints/lunar_pronk_dual.pt: every
+    imitation key its provenance records is the default, but where to write and how often."""
+    import dataclasses
+    from pathlib import Path
+
+    from dhim.algo.imitation_config import ImitationCfg
+
+    ck = torch.load(Path(__file__).resolve().parents[1] / "checkpoints" / "lunar_pronk_dual.pt", map_location="cpu",
+                    weights_only=False)
+    made = ck["provenance"]["imitation"]
+    defaults = dataclasses.asdict(ImitationCfg())
+    differ = {k: (made[k], defaults[k]) for k in defaults if k not in ("save_interval", "teacher_only") and made[k] != defaults[k]}
+    assert not differ, f"the shipped checkpoint's imitation keys (made, default) that differ: {differ}"
+    assert ck["provenance"]["num_envs"] == 64  # the CPU default of num_envs=auto
 
 
 # ------------------------------------------------------------------ the teacher

@@ -31,18 +31,22 @@ class ImitationCfg:
     #: the teacher's push-off goes on while a foot is on the ground (up to the retry), not for a fixed
     #: number of steps (ScriptedController.push_until_liftoff): the label a student that pushed late or
     #: weakly needs is "push", where the clock said "hold the nominal pose"
-    teacher_pushes_until_liftoff: bool = False
+    teacher_pushes_until_liftoff: bool = True
     #: the teacher's extension is held this many steps past its push-off, on the ground or in the air
     #: (ScriptedController.push_hold_steps): the label's drop to the nominal pose no longer comes at the
     #: lift-off, which the student cannot see
-    teacher_push_hold_steps: int = 0
+    teacher_push_hold_steps: int = 6
     #: the teacher's push-off is sized for an apex of h_cmd + this [m] (ScriptedController.h_offset), in
     #: its labels and its executed steps; the student still sees h_cmd. The student's push is a short
     #: copy of its labels (apex ~0.11 m below h_cmd, docs/imitation.md): a harder push in the labels
-    teacher_h_offset: float = 0.0
-    rounds: int = 12
+    teacher_h_offset: float = 0.07
+    #: the defaults (rounds, steps_per_round, actor_steps, final_actor_steps and the teacher's keys
+    #: above) are the recipe of the shipped checkpoint: on this project's 2-core CPU (64 worlds) ~33 min.
+    #: More, shorter rounds fit the student's own states better than 12 rounds of 250 steps with 1000
+    #: actor steps each (docs/imitation.md, 2026-12-21: Table I 3.95 against 2.85 jumps per episode)
+    rounds: int = 20
     #: policy steps per world per round (50 Hz); the rollout is num_envs x steps_per_round samples
-    steps_per_round: int = 250
+    steps_per_round: int = 400
     #: the teacher's share of the executed actions in round r (per world and step, drawn at random);
     #: the last value holds for the later rounds. 1.0: plain behaviour cloning of the teacher's states.
     #: A floor above 0: with beta 0 from round 6 on, the student's jumps fell round after round
@@ -59,11 +63,11 @@ class ImitationCfg:
     learning_rate: float = 1.0e-3
     #: gradient steps per round, each on a minibatch drawn at random from the whole aggregate (a
     #: fixed cost per round; epochs over a growing aggregate would make the run quadratic in rounds)
-    actor_steps: int = 320
+    actor_steps: int = 500
     #: extra gradient steps after the run's last round, on its final aggregate: the per-round fit
     #: stops short (on the plane's 64 k samples of 4 rounds, 4000 steps on the student's own input
     #: cut the crouch's loss from 0.35 to 0.13 and the push's from 0.083 to 0.018, docs/imitation.md)
-    final_actor_steps: int = 0
+    final_actor_steps: int = 3000
     mini_batch_size: int = 4096
     #: the estimator's own losses (DHPPO's L_DH, dhim.algo.ppo.train_estimator) over the aggregate
     estimator_steps: int = 20
