@@ -261,9 +261,9 @@ def test_the_imitation_defaults_are_the_shipped_checkpoints_recipe():
     from pathlib import Path
 
     from dhim.algo.imitation_config import ImitationCfg
+    from dhim.checkpoint import load_checkpoint
 
-    ck = torch.load(Path(__file__).resolve().parents[1] / "checkpoints" / "lunar_pronk_dual.pt", map_location="cpu",
-                    weights_only=False)
+    ck = load_checkpoint(str(Path(__file__).resolve().parents[1] / "checkpoints" / "lunar_pronk_dual.pt"))
     made = ck["provenance"]["imitation"]
     defaults = dataclasses.asdict(ImitationCfg())
     differ = {k: (made[k], defaults[k]) for k in defaults if k not in ("save_interval", "teacher_only") and made[k] != defaults[k]}

@@ -25,24 +25,23 @@ def measure(who):
     T.reset(torch.ones(n, dtype=torch.bool))
     prev_contact = torch.ones(n, dtype=torch.bool)
     rates, td_pitch, ratio = [], [], {"front": [], "rear": []}
-    if True:
-        for t in range(steps):
-            lab = T()
-            a = lab if who == "teacher" else pol.act(obs)
-            k = T.since_touchdown.clone()
-            if who == "student" and t > 60:
-                m = (k >= 10) & (k < 15)
-                for name, sl in (("front", slice(0, 6)), ("rear", slice(6, 12))):
-                    l, s = lab[m][:, sl], a[m][:, sl]
-                    ratio[name].append(((s * l).sum(-1) / (l * l).sum(-1).clamp(min=1e-6)))
-            obs, rew, dones, extras = env.step(a)
-            contact = env.foot_contact.any(-1)
-            lift = prev_contact & ~contact & ~dones
-            if t > 60:
-                rates.append(env.base_ang_vel_b[lift, 1])
-                td_pitch.append(env.pitch[env.last_jump_ended])
-            prev_contact = contact
-            T.reset(dones)
+    for t in range(steps):
+        lab = T()
+        a = lab if who == "teacher" else pol.act(obs)
+        k = T.since_touchdown.clone()
+        if who == "student" and t > 60:
+            m = (k >= 10) & (k < 15)
+            for name, sl in (("front", slice(0, 6)), ("rear", slice(6, 12))):
+                l, s = lab[m][:, sl], a[m][:, sl]
+                ratio[name].append(((s * l).sum(-1) / (l * l).sum(-1).clamp(min=1e-6)))
+        obs, rew, dones, extras = env.step(a)
+        contact = env.foot_contact.any(-1)
+        lift = prev_contact & ~contact & ~dones
+        if t > 60:
+            rates.append(env.base_ang_vel_b[lift, 1])
+            td_pitch.append(env.pitch[env.last_jump_ended])
+        prev_contact = contact
+        T.reset(dones)
     r, p = torch.cat(rates), torch.cat(td_pitch)
     line = (f"{who}: {len(r)} lift-offs, pitch rate at the lift-off {r.mean():+.3f} +- {r.std():.3f} rad/s; "
             f"{len(p)} landings, pitch at the touchdown {p.mean():+.3f} +- {p.std():.3f} rad")
