@@ -39,6 +39,10 @@ class SimCfg:
     #: which robot collision classes touch the terrain; the others collide with nothing
     terrain_collision_classes: list[str] = field(default_factory=lambda: ["trunk", "thigh", "calf", "foot"])
     terrain_friction: float = 0.8
+    #: a sphere (a foot) on a heightfield gets one contact, measured against the surface, instead of
+    #: MuJoCo's up to four from the prisms under it, whose sides lean the normals of 36 % of the feet's
+    #: contacts on level ground (dhim/sim/hfield_contacts.py, docs/simulator.md). False: MuJoCo's
+    hfield_surface_contacts: bool = True
     #: contact pool size per world (naconmax = nconmax x nworld) and constraint rows per world;
     #: null = derived from the model (Simulator.default_buffer_sizes)
     nconmax: int | None = None

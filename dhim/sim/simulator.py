@@ -19,7 +19,7 @@ import torch
 import warp as wp
 from mujoco_warp._src.types import vec6  # the geomgroup mask type of mjw.rays
 
-from dhim.sim import mjw_fixes
+from dhim.sim import hfield_contacts, mjw_fixes
 from dhim.sim.config import ROBOT_COLLISION_CLASSES, SimCfg
 from dhim.sim.model import FOOT_GEOMS, JOINT_NAMES, TERRAIN_GEOM, TERRAIN_GROUP, HeightField, build_model, resolve_path
 from dhim.sim.terrain_query import HeightQuery
@@ -109,6 +109,8 @@ class Simulator:
             batch = {"geom_friction": self.nworld} if cfg.randomize_friction else None
             self.m = mjw.put_model(self.mjm, batch_sizes=batch)
             self.m.opt.warn_overflow = 0  # we report overflows ourselves, per world, without printf spam
+            #: the feet's heightfield contacts measured against the surface, not the prisms' sides
+            self.hfield_surface_contacts = bool(cfg.hfield_surface_contacts) and hfield_contacts.enable(self.m)
             self.d = mjw.make_data(self.mjm, nworld=self.nworld, nconmax=nconmax, njmax=njmax)
             g = np.tile(np.asarray(self.mjm.opt.gravity, dtype=np.float32), (self.nworld, 1))
             self.m.opt.gravity = wp.array(g, dtype=wp.vec3)  # per-world, allocated before any capture
