@@ -20,10 +20,12 @@ from dhim.utils.config import ConfigError
 
 CHECKPOINT_VERSION = 1
 #: safety limits and this machine's opt-outs, not the task: where a world counts as blown up, the
-#: contact buffers, training without mujoco-warp's heightfield fix. A resumed run takes today's
+#: contact buffers, training without mujoco-warp's heightfield fix, the heightfield contacts measured against
+#: the surface (a physics correction, dhim/sim/hfield_contacts.py). A resumed run takes today's
 #: values of these (the composed config: today's defaults and the command line), not the
 #: checkpoint's, and prints those that differ; pass the checkpoint's value to keep it.
-RESUME_TODAY = ("task.termination.max_speed_mps", "task.sim.njmax", "task.sim.nconmax", "allow_unfixed_hfield")
+RESUME_TODAY = ("task.termination.max_speed_mps", "task.sim.njmax", "task.sim.nconmax", "allow_unfixed_hfield",
+                "task.sim.hfield_surface_contacts")
 #: config keys a resumed run may change (everything else must match the checkpoint)
 RESUME_MUTABLE = ("max_iterations", "device", "num_envs", "resume", "log_dir", "save_interval", "time_limit_min",
                   *RESUME_TODAY)

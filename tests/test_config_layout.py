@@ -50,6 +50,8 @@ def test_sim2real_variants_resolve_as_before(variant):
 CHANGED_SINCE_SNAPSHOT = {
     # 2026-12-15: 50 m/s let states on the way to a solver blow-up be paid (see TerminationCfg)
     ("termination", "max_speed_mps"): 10.0,
+    # 2026-12-21: heightfield contacts against the surface, not the prisms' sides (dhim/sim/hfield_contacts.py)
+    ("sim", "hfield_surface_contacts"): True,
 }
 
 
