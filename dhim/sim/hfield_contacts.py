@@ -272,7 +272,3 @@ def enable(m) -> bool:
     _driver.collision = _collision
     _enabled.add(id(m))
     return True
-
-
-def disable(m) -> None:
-    _enabled.discard(id(m))
