@@ -21,7 +21,7 @@ TINY_DAGGER = ["device=cpu", "num_envs=4", "terrain=plane", "imitation.rounds=3"
                "imitation.beta=[1.0,0.5,0.0]", "imitation.actor_steps=40", "imitation.final_actor_steps=20",
                "imitation.mini_batch_size=64", "imitation.critic_epochs=2", "imitation.save_interval=2",
                "imitation.teacher_pushes_until_liftoff=false", "imitation.teacher_push_hold_steps=2",
-               "imitation.teacher_h_offset=0.05"]
+               "imitation.teacher_h_offset=0.05", "imitation.teacher_roll_gain=0.3"]
 
 
 @pytest.fixture(scope="module")
@@ -163,7 +163,7 @@ def test_a_fine_tune_with_the_teachers_bc_term_moves_the_actor_toward_its_labels
     assert alg.bc_coef == 750.0 and alg.bc_teacher.behaviour == "pronk_fwd"
     # it labels as the imitation's teacher did (TINY_DAGGER: the clock's push, held 2 steps, 0.05 m higher)
     ctrl = alg.bc_teacher.controller
-    assert (ctrl.push_until_liftoff, ctrl.push_hold_steps, ctrl.h_offset, ctrl.adapt) == (False, 2, 0.05, False)
+    assert (ctrl.push_until_liftoff, ctrl.push_hold_steps, ctrl.h_offset, ctrl.roll_gain, ctrl.adapt) == (False, 2, 0.05, 0.3, False)
     assert "bc_loss" in with_bc.last_loss and with_bc.last_loss["bc_loss"] > 0
     # the labels are the teacher's pronk: its crouch / push-off, not the zero pose everywhere
     assert alg._bc_labels.abs().amax() > 1.0 and set(alg._bc_weights.unique().tolist()) <= {1.0, 4.0}
@@ -249,7 +249,8 @@ def test_bad_imitation_keys_fail_naming_them():
                        ("imitation.student_std=0", "imitation.student_std"),
                        ("imitation.final_actor_steps=-1", "imitation.final_actor_steps"),
                        ("imitation.teacher_push_hold_steps=11", "imitation.teacher_push_hold_steps"),
-                       ("imitation.teacher_h_offset=0.5", "imitation.teacher_h_offset")):
+                       ("imitation.teacher_h_offset=0.5", "imitation.teacher_h_offset"),
+                       ("imitation.teacher_roll_gain=-0.5", "imitation.teacher_roll_gain")):
         with pytest.raises(ConfigError, match=needle.replace(".", r"\.")):
             split_config(compose([ov], config_name="imitate"))
 
@@ -365,6 +366,28 @@ def test_a_teacher_with_a_height_offset_pushes_harder_and_flies_higher():
             top = torch.maximum(top, env.base_pos[:, 2])
         apex[off] = top
     assert (apex[0.15] > apex[0.0] + 0.05).all(), apex
+
+
+def test_a_teacher_with_a_roll_gain_shortens_the_legs_of_the_side_that_is_down():
+    """roll_gain: travelling, in stance, the legs of the side the trunk rolls down to shorten (toward the
+    crouch) by roll_gain per rad of roll and the other side's lengthen; in the flight, nothing changes."""
+    import dhim.envs.scripted as scripted
+
+    acts = {}
+    for gain in (0.0, 0.8):
+        ctrl = _standing_teacher(roll_gain=gain)
+        env = ctrl.env
+        ctrl.since_touchdown[:] = torch.tensor([2, ctrl.crouch_steps + ctrl.extend_steps + 2])  # crouch; past the push
+        env.roll = torch.tensor([0.2, 0.2])  # the right side down (roll about the forward axis)
+        acts[gain] = ctrl()
+    d = acts[0.8] - acts[0.0]
+    lengthen = torch.tensor(scripted._EXTEND) - torch.tensor(scripted._CROUCH)  # hip, thigh, calf
+    expected = -0.8 * 0.2 * lengthen / ctrl.env.cfg.action_scale
+    for leg, side in enumerate((1, -1, 1, -1)):  # FR, FL, RR, RL: right +1
+        assert torch.allclose(d[0, 3 * leg: 3 * leg + 3], side * expected, atol=1e-5), (leg, d[0])
+    assert d[1].abs().max() < 1e-6  # not in stance: no change
+    with pytest.raises(ValueError, match="roll_gain"):
+        _standing_teacher(roll_gain=-0.1)
 
 
 def test_pronk_fwd_travels_along_its_heading_whatever_its_yaw():

@@ -40,6 +40,10 @@ class ImitationCfg:
     #: its labels and its executed steps; the student still sees h_cmd. The student's push is a short
     #: copy of its labels (apex ~0.11 m below h_cmd, docs/imitation.md): a harder push in the labels
     teacher_h_offset: float = 0.07
+    #: in stance, travelling, the legs of the teacher's side that is down (by the trunk's roll) shorten
+    #: by this per rad of roll, the other side's lengthen (ScriptedController.roll_gain, 0 ... 2): on the
+    #: plane at v_x^cmd 0.2 the teacher's falls were roll tilts, 0.39 per 20 s without, 0.03 at 0.5
+    teacher_roll_gain: float = 0.0
     #: the defaults (rounds, steps_per_round, actor_steps, final_actor_steps and the teacher's keys
     #: above) are the recipe of the shipped checkpoint: on this project's 2-core CPU (64 worlds) ~33 min.
     #: More, shorter rounds fit the student's own states better than 12 rounds of 250 steps with 1000
@@ -109,6 +113,8 @@ class ImitationCfg:
         if not -0.2 <= self.teacher_h_offset <= 0.3:
             raise ConfigError(f"{path}.teacher_h_offset must be in [-0.2, 0.3] m (the push-off's range), "
                               f"got {self.teacher_h_offset!r}")
+        if not 0.0 <= self.teacher_roll_gain <= 2.0:
+            raise ConfigError(f"{path}.teacher_roll_gain must be in [0, 2] (per rad of roll), got {self.teacher_roll_gain!r}")
         if int(self.final_actor_steps) != self.final_actor_steps or self.final_actor_steps < 0:
             raise ConfigError(f"{path}.final_actor_steps must be an integer >= 0, got {self.final_actor_steps!r}")
         if self.estimator_steps < 0:

@@ -21,8 +21,9 @@ They live beside the env, below the algorithm, because two layers use them: the 
   (the feet push backwards, the ground reaction tilts forward) by a lean that starts from a guess
   for v_x^cmd and is corrected after every landing by the error of the mean forward speed since the
   landing before; the trunk's pitch at each touchdown shifts lean between the front and rear legs,
-  and in stance a roll damper lengthens the legs of the side that drops. At v_x^cmd <= 0 it is
-  the in-place pronk, action for action.
+  and in stance a roll damper lengthens the legs of the side that drops (and, with ``roll_gain``,
+  the legs of the side that is down shorten by the roll angle). At v_x^cmd <= 0 it is the in-place
+  pronk, action for action.
 
 Actions are joint-target offsets in the policy's units (q* = q_bar + action_scale * a).
 """
@@ -64,6 +65,8 @@ LEAN_PER_MPS, LEAN_GAIN, LEAN_MAX, LEAN_FRONT = 0.8, 0.3, 0.6, 1.2
 #: landings of a travelling pronk build up roll over the cycles; a term in the roll angle itself
 #: did not help)
 PITCH_SHIFT_GAIN, PITCH_SHIFT_MAX, ROLL_KD = 0.1, 0.3, 0.2
+#: the largest roll_gain (ScriptedController): per rad of roll, along crouch - extend
+ROLL_GAIN_MAX = 2.0
 #: the pronks: policy steps on the ground after the push-off's end before the cycle restarts (a
 #: push that did not lift off; in the teacher's own pronk a flight starts within 2-3 steps)
 RETRY_STEPS = 10
@@ -91,7 +94,7 @@ class ScriptedController:
 
     def __init__(self, env, behaviours: list[str], push: float | None = None, stand_s: float = 0.5,
                  rear_scale: float = 1.6, adapt: bool = True, push_until_liftoff: bool = False,
-                 push_hold_steps: int = 0, h_offset: float = 0.0):
+                 push_hold_steps: int = 0, h_offset: float = 0.0, roll_gain: float = 0.0):
         bad = sorted(set(behaviours) - set(BEHAVIOURS))
         if bad:
             raise ValueError(f"unknown behaviour {bad[0]!r} (known: {', '.join(BEHAVIOURS)})")
@@ -116,6 +119,15 @@ class ScriptedController:
         #: the pronks' push-off is sized (and, adapting, corrected) for an apex of h_cmd + h_offset [m]: a
         #: teacher whose student copies its push short (imitation's teacher_h_offset) labels a harder one
         self.h_offset = float(h_offset)
+        #: pronk_fwd, travelling, in stance (crouch and push-off): the legs of the side that is down (by
+        #: the trunk's roll) shorten by roll_gain per rad of roll (along crouch - extend), the other side's
+        #: lengthen as much, on top of the roll damper. 0: the damper alone. Measured on the plane (teacher
+        #: alone, v_x^cmd 0.2, 64 worlds x 20 s): 0.39 falls per 20 s at 0, 0.03 at 0.5, 0.00 at 1.0, all of
+        #: them roll tilts at 0 (the other sign, -0.5: 0.69; docs/imitation.md). It reads the roll, which
+        #: the policy observes (projected gravity)
+        if not 0.0 <= roll_gain <= ROLL_GAIN_MAX:
+            raise ValueError(f"roll_gain must be in [0, {ROLL_GAIN_MAX}], got {roll_gain!r}")
+        self.roll_gain = float(roll_gain)
         dev = env.device
         self.kind = torch.tensor([BEHAVIOURS.index(b) for b in behaviours], device=dev)
         self.scale = 1.0 / env.cfg.action_scale
@@ -221,7 +233,8 @@ class ScriptedController:
         # pronk_fwd: + the lean (shifted front to rear) in the push-off, + the roll damper in stance
         lean = (self.lean.unsqueeze(-1) * self.lean_split
                 + self.pitch_shift.unsqueeze(-1) * self.front_sign * self.thigh_unit)
-        roll = (ROLL_KD * env.base_ang_vel_b[:, 0]).unsqueeze(-1) * self.right_sign * self.lengthen
+        roll = ((ROLL_KD * env.base_ang_vel_b[:, 0] - self.roll_gain * env.roll).unsqueeze(-1)
+                * self.right_sign * self.lengthen)
         travel = (env.vx_cmd > 0).unsqueeze(-1)  # at v_x^cmd <= 0: the in-place pronk
         pronk_fwd = (pronk + torch.where(travel & pushing, lean, zero)
                      + torch.where(travel & (crouching | pushing), roll, zero))
