@@ -265,7 +265,9 @@ def test_the_imitation_defaults_are_the_shipped_checkpoints_recipe():
     from dhim.checkpoint import load_checkpoint
 
     ck = load_checkpoint(str(Path(__file__).resolve().parents[1] / "checkpoints" / "lunar_pronk_dual.pt"))
-    made = ck["provenance"]["imitation"]
+    # keys added after the shipped checkpoint was made, at the value that is the behaviour it was made with
+    added_since = {"teacher_roll_gain": 0.0}
+    made = {**added_since, **ck["provenance"]["imitation"]}
     defaults = dataclasses.asdict(ImitationCfg())
     differ = {k: (made[k], defaults[k]) for k in defaults if k not in ("save_interval", "teacher_only") and made[k] != defaults[k]}
     assert not differ, f"the shipped checkpoint's imitation keys (made, default) that differ: {differ}"
