@@ -62,8 +62,8 @@ LEAN_PER_MPS, LEAN_GAIN, LEAN_MAX, LEAN_FRONT = 0.8, 0.3, 0.6, 1.2
 #: the front to the rear thighs (nose-down: less front lean), within +-PITCH_SHIFT_MAX; in stance
 #: (crouch and push-off) the legs of the side that rolls down lengthen (along extend - crouch) by
 #: ROLL_KD per rad/s of roll rate, the other side's shorten as much (without it the one-foot-first
-#: landings of a travelling pronk build up roll over the cycles; a term in the roll angle itself
-#: did not help)
+#: landings of a travelling pronk build up roll over the cycles; a term in the roll angle that
+#: lengthens the low side did not help, one that shortens it does at low speed: roll_gain below)
 PITCH_SHIFT_GAIN, PITCH_SHIFT_MAX, ROLL_KD = 0.1, 0.3, 0.2
 #: the largest roll_gain (ScriptedController): per rad of roll, along crouch - extend
 ROLL_GAIN_MAX = 2.0
@@ -122,8 +122,8 @@ class ScriptedController:
         #: pronk_fwd, travelling, in stance (crouch and push-off): the legs of the side that is down (by
         #: the trunk's roll) shorten by roll_gain per rad of roll (along crouch - extend), the other side's
         #: lengthen as much, on top of the roll damper. 0: the damper alone. Measured on the plane (teacher
-        #: alone, v_x^cmd 0.2, 64 worlds x 20 s): 0.39 falls per 20 s at 0, 0.03 at 0.5, 0.00 at 1.0, all of
-        #: them roll tilts at 0 (the other sign, -0.5: 0.69; docs/imitation.md). It reads the roll, which
+        #: alone, v_x^cmd 0.2, 64 worlds x 20 s): 0.39 falls per 20 s at 0 (18 of 25 roll tilts), 0.03 at 0.5,
+        #: 0.00 at 1.0 (the low side lengthening instead, at 0.5 per rad: 0.69; docs/imitation.md). It reads the roll, which
         #: the policy observes (projected gravity)
         if not 0.0 <= roll_gain <= ROLL_GAIN_MAX:
             raise ValueError(f"roll_gain must be in [0, {ROLL_GAIN_MAX}], got {roll_gain!r}")
