@@ -320,11 +320,9 @@ class DhimRunner(OnPolicyRunner):
         run started from (``init=``; kept in the provenance, so a resume gets them too), so that PPO is
         held to the labels its actor was fit on; for a run not started from an imitation, the push-off
         labelled until the lift-off, no hold, no height offset, no roll gain. Never the per-landing corrections."""
-        imitation = (self.provenance.get("init_provenance") or {}).get("imitation") or {}
-        return {"push_until_liftoff": bool(imitation.get("teacher_pushes_until_liftoff", True)),
-                "push_hold_steps": int(imitation.get("teacher_push_hold_steps", 0)),
-                "h_offset": float(imitation.get("teacher_h_offset", 0.0)),
-                "roll_gain": float(imitation.get("teacher_roll_gain", 0.0))}
+        from dhim.algo.imitation_config import teacher_options_of
+
+        return teacher_options_of((self.provenance.get("init_provenance") or {}).get("imitation") or {})
 
     def use_bc_teacher(self, teacher: str, coef: float, iterations: int = 0, push_weight: float = 4.0,
                        start: int = 0) -> None:

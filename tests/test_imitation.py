@@ -255,6 +255,24 @@ def test_bad_imitation_keys_fail_naming_them():
             split_config(compose([ov], config_name="imitate"))
 
 
+def test_the_collections_worlds_fit_the_aggregate():
+    """num_envs=auto is 64 on the CPU and, on a GPU, as many worlds as leave the aggregate five rounds (not
+    train.py's 4096, whose one round would be more than max_samples: DAgger on the last round alone); an
+    explicit num_envs whose round does not fit is refused naming the keys."""
+    from dhim.algo.imitation_config import ImitationCfg
+    from dhim.imitate import GPU_MIN_ROUNDS_KEPT, imitation_num_envs
+
+    cfg = ImitationCfg()
+    assert imitation_num_envs("auto", "cpu", cfg) == 64
+    n = imitation_num_envs("auto", "cuda:0", cfg)
+    assert n == 500 and GPU_MIN_ROUNDS_KEPT * n * cfg.steps_per_round <= cfg.max_samples < 4096 * cfg.steps_per_round
+    assert imitation_num_envs(None, "cuda", ImitationCfg(max_samples=100_000_000)) == 4096
+    assert imitation_num_envs(2500, "cuda", cfg) == 2500  # one round fits: the user's choice
+    with pytest.raises(ConfigError, match=r"num_envs=4096 x imitation\.steps_per_round=400 .*imitation\.max_samples"):
+        imitation_num_envs(4096, "cuda", cfg)
+    assert imitation_num_envs(4096, "cuda", ImitationCfg(teacher_only=True)) == 4096  # nothing is aggregated
+
+
 def test_the_imitation_defaults_are_the_shipped_checkpoints_recipe():
     """`python scripts/imitate.py` (no keys) runs the imitation that made checkpoints/lunar_pronk_dual.pt: every
     imitation key its provenance records is the default, but where to write and how often."""
@@ -272,6 +290,28 @@ def test_the_imitation_defaults_are_the_shipped_checkpoints_recipe():
     differ = {k: (made[k], defaults[k]) for k in defaults if k not in ("save_interval", "teacher_only") and made[k] != defaults[k]}
     assert not differ, f"the shipped checkpoint's imitation keys (made, default) that differ: {differ}"
     assert ck["provenance"]["num_envs"] == 64  # the CPU default of num_envs=auto
+
+
+def test_the_teachers_label_options_are_one_table_for_the_imitation_and_a_fine_tunes_labels():
+    """ImitationCfg.teacher_options() and teacher_options_of(a checkpoint's imitation keys) give
+    ScriptedController's own keywords; a key the checkpoint lacks labels as before it existed."""
+    import inspect
+
+    from dhim.algo.imitation_config import TEACHER_OPTION_KEYS, ImitationCfg, teacher_options_of
+    from dhim.envs.scripted import ScriptedController
+
+    params = inspect.signature(ScriptedController).parameters
+    assert set(TEACHER_OPTION_KEYS) <= set(params)
+    cfg = ImitationCfg(teacher_push_hold_steps=3, teacher_h_offset=0.1, teacher_roll_gain=0.5)
+    assert cfg.teacher_options() == {"push_until_liftoff": True, "push_hold_steps": 3, "h_offset": 0.1, "roll_gain": 0.5}
+    # a fine-tune of that imitation labels as it did (its provenance keeps dataclasses.asdict(cfg))
+    import dataclasses
+    assert teacher_options_of(dataclasses.asdict(cfg)) == cfg.teacher_options()
+    # a run not started from an imitation, or a key added after its checkpoint: the behaviour before it
+    assert teacher_options_of({}) == {"push_until_liftoff": True, "push_hold_steps": 0, "h_offset": 0.0, "roll_gain": 0.0}
+    old = teacher_options_of({"teacher_pushes_until_liftoff": False, "teacher_push_hold_steps": 6})
+    assert old == {"push_until_liftoff": False, "push_hold_steps": 6, "h_offset": 0.0, "roll_gain": 0.0}
+    assert all(type(v) is type(params[k].default) for k, v in old.items())
 
 
 # ------------------------------------------------------------------ the teacher

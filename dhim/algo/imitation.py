@@ -56,15 +56,14 @@ class ScriptedTeacher(nn.Module):
 
     is_recurrent = False
 
-    def __init__(self, env, behaviour: str = "pronk_fwd", adapt: bool = True, push_until_liftoff: bool = False,
-                 push_hold_steps: int = 0, h_offset: float = 0.0, roll_gain: float = 0.0) -> None:
+    def __init__(self, env, behaviour: str = "pronk_fwd", adapt: bool = True, **options) -> None:
+        """``options``: ScriptedController's label keywords (push_until_liftoff, push_hold_steps, h_offset,
+        roll_gain: ImitationCfg.teacher_options() or teacher_options_of(a checkpoint's imitation keys))."""
         super().__init__()
         from dhim.envs.scripted import ScriptedController
 
         self.behaviour = behaviour
-        self.controller = ScriptedController(env, [behaviour] * env.num_envs, adapt=adapt,
-                                             push_until_liftoff=push_until_liftoff, push_hold_steps=push_hold_steps,
-                                             h_offset=h_offset, roll_gain=roll_gain)
+        self.controller = ScriptedController(env, [behaviour] * env.num_envs, adapt=adapt, **options)
         self.controller.reset(torch.ones(env.num_envs, dtype=torch.bool, device=env.device))
 
     def forward(self, obs: TensorDict | None = None) -> torch.Tensor:
@@ -346,10 +345,7 @@ class ImitationRunner:
         ppo = self.runner.alg
         obs = env.get_observations()
         storage = RolloutStorage("distillation", env.num_envs, icfg.steps_per_round, obs, [env.num_actions], device)
-        self.teacher = ScriptedTeacher(env, icfg.teacher, adapt=icfg.teacher_adapts,
-                                       push_until_liftoff=icfg.teacher_pushes_until_liftoff,
-                                       push_hold_steps=icfg.teacher_push_hold_steps,
-                                       h_offset=icfg.teacher_h_offset, roll_gain=icfg.teacher_roll_gain)
+        self.teacher = ScriptedTeacher(env, icfg.teacher, adapt=icfg.teacher_adapts, **icfg.teacher_options())
         self.alg = DHDAgger(ppo.actor, self.teacher, storage, ppo.critic, icfg,
                             estimator_optimizer=getattr(ppo, "estimator_optimizer", None),
                             gamma=ppo.gamma, lam=ppo.lam, device=device)

@@ -4,12 +4,31 @@ the Hydra schema node ``schema/imitation``, as it does the other groups' datacla
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from dhim.utils.config import ConfigError
 
 #: the scripted behaviours a student may imitate (dhim.envs.scripted.PRONKS)
 TEACHERS = ("pronk", "pronk_fwd")
+
+#: the teacher's label options: ScriptedController's keyword -> (ImitationCfg's key, the value where a
+#: checkpoint's imitation keys lack it: a run not started from an imitation, or one made before the key
+#: existed, labels as it was made). One table for the imitation (ImitationCfg.teacher_options) and a
+#: fine-tune's behaviour-cloning term (teacher_options_of, DhimRunner.bc_labels): a new option is one row
+TEACHER_OPTION_KEYS: dict[str, tuple[str, bool | int | float]] = {
+    "push_until_liftoff": ("teacher_pushes_until_liftoff", True),
+    "push_hold_steps": ("teacher_push_hold_steps", 0),
+    "h_offset": ("teacher_h_offset", 0.0),
+    "roll_gain": ("teacher_roll_gain", 0.0),
+}
+
+
+def teacher_options_of(imitation: Mapping) -> dict:
+    """ScriptedController's label keywords from a checkpoint's imitation keys (its provenance's
+    ``imitation``; {} for a run not started from an imitation), TEACHER_OPTION_KEYS' value where one is
+    missing. Never the per-landing corrections (``adapt``): the caller decides those."""
+    return {kw: type(missing)(imitation.get(key, missing)) for kw, (key, missing) in TEACHER_OPTION_KEYS.items()}
 
 
 @dataclass
@@ -98,6 +117,10 @@ class ImitationCfg:
 
     def beta_at(self, r: int) -> float:
         return float(self.beta[min(r, len(self.beta) - 1)])
+
+    def teacher_options(self) -> dict:
+        """ScriptedController's label keywords for this config's teacher keys (TEACHER_OPTION_KEYS)."""
+        return {kw: getattr(self, key) for kw, (key, _) in TEACHER_OPTION_KEYS.items()}
 
     def validate(self, path: str = "imitation") -> None:
         if self.teacher not in TEACHERS:
