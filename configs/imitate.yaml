@@ -2,14 +2,15 @@
 # sim2real, estimator, algo: what the policy is for, saved as its checkpoint's config) plus the
 # imitation group (how the teacher's rollouts are collected and the student trained).
 #   python scripts/imitate.py                                # DAgger from pronk_fwd, CPU: 64 worlds
-#   python scripts/imitate.py imitation.rounds=8 num_envs=4096 device=cuda
+#   python scripts/imitate.py device=cuda                    # a GPU: num_envs=auto is 500 worlds (below)
 #   python scripts/imitate.py imitation.teacher_only=true    # the teacher's table, nothing written
 defaults:
   - config
   - imitation: dagger
   - _self_
 
-num_envs: auto        # auto: 4096 on a GPU; 64 on the CPU (imitation's CPU default)
+num_envs: auto        # auto: 64 on the CPU; on a GPU the most worlds (<= 4096) whose rounds the aggregate keeps
+                      #  5 of: imitation.max_samples / (5 x steps_per_round), 500 with the defaults
 
 hydra:
   run:

@@ -16,8 +16,32 @@ from dhim.algo.imitation_config import ImitationCfg
 from dhim.config import build_env_cfg, build_runner_cfg, sim2real_preset, terrain_preset
 from dhim.utils.config import ConfigError, from_dict
 
-#: dhim-imitate's default number of worlds on the CPU (num_envs=auto); 4096 on a GPU as train
+#: dhim-imitate's default number of worlds on the CPU (num_envs=auto)
 CPU_IMITATION_NUM_ENVS = 64
+#: on a GPU, num_envs=auto is the most worlds (at most train.py's 4096) whose rounds the aggregate keeps at
+#: least this many of: imitation.max_samples / (steps_per_round x this), 500 with the defaults. At 4096
+#: worlds one round of 400 steps (1.6 M samples) is more than max_samples (1 M), and DAgger's aggregate
+#: would be the last round alone
+GPU_MIN_ROUNDS_KEPT = 5
+
+
+def imitation_num_envs(num_envs, device: str, icfg: ImitationCfg) -> int:
+    """The collection's number of worlds: ``num_envs`` (an int, or auto: CPU_IMITATION_NUM_ENVS on the
+    CPU, GPU_MIN_ROUNDS_KEPT's rule on a GPU). A ConfigError naming the keys when one round is more than
+    imitation.max_samples (the aggregate could not hold it: DAgger would fit the last round only)."""
+    if num_envs in (None, "auto"):
+        if not str(device).startswith("cuda"):
+            return CPU_IMITATION_NUM_ENVS
+        return max(1, min(4096, int(icfg.max_samples) // (int(icfg.steps_per_round) * GPU_MIN_ROUNDS_KEPT)))
+    n = int(num_envs)
+    if not icfg.teacher_only and n * int(icfg.steps_per_round) > int(icfg.max_samples):
+        raise ConfigError(f"num_envs={n} x imitation.steps_per_round={icfg.steps_per_round} = "
+                          f"{n * int(icfg.steps_per_round)} samples a round, more than imitation.max_samples="
+                          f"{icfg.max_samples}: the aggregate would hold the last round alone. Raise "
+                          f"imitation.max_samples or lower num_envs or imitation.steps_per_round "
+                          f"(num_envs=auto: {CPU_IMITATION_NUM_ENVS} on the CPU, "
+                          f"max_samples / ({GPU_MIN_ROUNDS_KEPT} x steps_per_round) on a GPU)")
+    return n
 
 
 def machine_name(device: str) -> str:
@@ -93,10 +117,8 @@ def imitate(cfg: DictConfig, run_dir: str):
 
     train_cfg, icfg = split_config(cfg)
     device = resolve_device(str(train_cfg.device))
-    n = train_cfg.num_envs
-    if n in (None, "auto"):
-        n = 4096 if device.startswith("cuda") else CPU_IMITATION_NUM_ENVS
-    train_cfg.num_envs = int(n)
+    n = imitation_num_envs(train_cfg.num_envs, device, icfg)
+    train_cfg.num_envs = n
     train_cfg.device = device
     env_cfg = collection_env_cfg(build_env_cfg(train_cfg, num_envs=int(n)), icfg)
     fix = _require_hfield_fix(train_cfg, env_cfg, None)
