@@ -278,6 +278,9 @@ class DhimRunner(OnPolicyRunner):
             "mjw_hfield_fix": self.mjw_hfield_fix,  # the fix's state in the process that wrote this
             "provenance": copy.deepcopy(self.provenance),
         })
+        cur = getattr(self.env, "curriculum", None)
+        if cur is not None and cur.enabled:  # a resume goes on from these levels (TerrainCurriculum.load_state_dict)
+            d["terrain_curriculum"] = cur.state_dict()
         tmp = path + ".tmp"
         torch.save(d, tmp)
         os.replace(tmp, path)  # never leave a half-written checkpoint behind
@@ -289,6 +292,9 @@ class DhimRunner(OnPolicyRunner):
         self.total_steps = int(ck.get("total_steps", 0))
         self.total_time = float(ck.get("total_time_s", 0.0))
         self.provenance = ck.get("provenance") or {"method": "ppo"}
+        cur = getattr(self.env, "curriculum", None)
+        if cur is not None and cur.enabled and ck.get("terrain_curriculum") is not None:
+            print(f"[dhim] {cur.load_state_dict(ck['terrain_curriculum'])}", flush=True)
         return ck
 
     def init_from(self, path: str, std: float | None = None, freeze_actor: int = 0) -> dict:

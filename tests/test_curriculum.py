@@ -150,3 +150,21 @@ def test_config_validation():
     with pytest.raises(ConfigError, match=r"curriculum\.promote_min_jumps"):
         from_dict(CurriculumCfg, {"promote_min_jumps": 0}, "curriculum")
     assert dataclasses.asdict(from_dict(CurriculumCfg, {}, "curriculum")) == dataclasses.asdict(CurriculumCfg())
+
+
+def test_a_checkpoints_levels_are_restored_where_they_fit():
+    """A resume goes on from the levels the run had reached (DhimRunner saves state_dict()), not from
+    the initial draw; a checkpoint of another env count or grid leaves the drawn levels."""
+    src = make(num_envs=12, seed=0)
+    set_levels(src, [4, 3, 2, 1, 0, 4, 3, 2, 1, 0, 4, 4])
+    state = src.state_dict()
+    dst = make(num_envs=12, seed=1, max_init_level=0)
+    assert dst.levels.eq(0).all()
+    msg = dst.load_state_dict(state)
+    assert "restored" in msg and torch.equal(dst.levels, src.levels) and torch.equal(dst.cols, src.cols)
+    assert torch.equal(dst.env_origins(), src.env_origins())
+    state["levels"][0] = 0  # the state is a copy: saving it does not alias the live levels
+    assert int(src.levels[0]) == 4
+    other = make(num_envs=6, seed=1, max_init_level=0)
+    msg = other.load_state_dict(src.state_dict())
+    assert "not restored" in msg and "12 envs" in msg and other.levels.eq(0).all()

@@ -90,6 +90,24 @@ def test_resume_continues_from_the_next_iteration_with_the_same_config(trained, 
     assert not [p for p in cwd.rglob("*") if p.is_file() or any(p.iterdir())], list(cwd.rglob("*"))
 
 
+def test_a_resume_on_the_curriculum_goes_on_from_the_levels_it_reached(tmp_path):
+    """The checkpoint keeps every env's terrain level and column; a resume takes them (before: the levels
+    were drawn again from 0..max_init_level, and a GPU fine-tune's behaviour-cloning loss jumped 0.27 -> 0.49
+    at its resume, docs/results/2026-12-21_h100_ft_p11)."""
+    d = tmp_path / "run"
+    tiny = [o for o in TINY if o != "terrain=plane"] + ["num_envs=8", "terrain.num_rows=3", "terrain.num_cols=3"]
+    run("scripts/train.py", *tiny, "max_iterations=2", f"log_dir={d}")
+    saved = torch.load(d / "model_2.pt", weights_only=False)["terrain_curriculum"]
+    assert saved["levels"].shape == (8,) and (saved["num_rows"], saved["num_cols"]) == (3, 3)
+    saved["levels"][:] = torch.tensor([2, 2, 2, 2, 2, 2, 1, 0])  # far from the initial draw's levels
+    ck = torch.load(d / "model_2.pt", weights_only=False)
+    ck["terrain_curriculum"] = saved
+    torch.save(ck, d / "model_2.pt")
+    r = run("scripts/train.py", f"resume={d}", "max_iterations=3", "device=cpu")
+    assert "terrain levels restored (mean level 1.62" in r.stdout, r.stdout[-2000:]
+    assert "it 3/3" in r.stdout
+
+
 def test_multirun_makes_one_run_dir_per_value(tmp_path):
     r = run("scripts/train.py", "-m", "estimator=dual,long_only", *TINY, "max_iterations=1",
             f"hydra.sweep.dir={tmp_path}")

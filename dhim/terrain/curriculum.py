@@ -89,6 +89,24 @@ class TerrainCurriculum:
         new = torch.where(new >= self.num_rows, relevel, new.clamp_min(0))
         self.levels.copy_(new)  # in place: views and captured graphs keep seeing the levels
 
+    def state_dict(self) -> dict:
+        """What a checkpoint keeps of the curriculum: each env's level and column, and the grid's shape."""
+        return {"levels": self.levels.cpu().clone(), "cols": self.cols.cpu().clone(),
+                "num_rows": self.num_rows, "num_cols": self.num_cols}
+
+    def load_state_dict(self, state: dict) -> str:
+        """Take a checkpoint's levels (a resume: the curriculum goes on where it stopped, not from the
+        initial levels 0..max_init_level). They are taken only where they fit: the same number of envs and
+        the same grid (else the levels stay as drawn). Returns what was done, for the log; the envs move
+        to their restored patch at their next reset."""
+        n, rows, cols = int(state["levels"].numel()), int(state["num_rows"]), int(state["num_cols"])
+        if (n, rows, cols) != (self.num_envs, self.num_rows, self.num_cols):
+            return (f"terrain levels not restored: the checkpoint's {n} envs on a {rows} x {cols} grid, "
+                    f"this run's {self.num_envs} on {self.num_rows} x {self.num_cols} (initial levels drawn)")
+        self.levels.copy_(state["levels"].to(self.device))  # in place, as update()
+        self.cols.copy_(state["cols"].to(self.device))
+        return f"terrain levels restored (mean level {float(self.mean_level()):.2f}; each env moves there at its next reset)"
+
     def env_origins(self) -> torch.Tensor:
         """(num_envs, 3) world spawn point of each env: its patch's centre at terrain height."""
         return self.patch_origins[self.levels, self.cols]
