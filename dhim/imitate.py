@@ -13,12 +13,12 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from dhim.algo.imitation_config import ImitationCfg
-from dhim.config import build_env_cfg, build_runner_cfg, sim2real_preset, terrain_preset
+from dhim.config import GPU_DEFAULT_NUM_ENVS, build_env_cfg, build_runner_cfg, sim2real_preset, terrain_preset
 from dhim.utils.config import ConfigError, from_dict
 
 #: dhim-imitate's default number of worlds on the CPU (num_envs=auto)
 CPU_IMITATION_NUM_ENVS = 64
-#: on a GPU, num_envs=auto is the most worlds (at most train.py's 4096) whose rounds the aggregate keeps at
+#: on a GPU, num_envs=auto is the most worlds (at most train.py's GPU_DEFAULT_NUM_ENVS, 4096) whose rounds the aggregate keeps at
 #: least this many of: imitation.max_samples / (steps_per_round x this), 500 with the defaults. At 4096
 #: worlds one round of 400 steps (1.6 M samples) is more than max_samples (1 M), and DAgger's aggregate
 #: would be the last round alone
@@ -32,7 +32,7 @@ def imitation_num_envs(num_envs, device: str, icfg: ImitationCfg) -> int:
     if num_envs in (None, "auto"):
         if not str(device).startswith("cuda"):
             return CPU_IMITATION_NUM_ENVS
-        return max(1, min(4096, int(icfg.max_samples) // (int(icfg.steps_per_round) * GPU_MIN_ROUNDS_KEPT)))
+        return max(1, min(GPU_DEFAULT_NUM_ENVS, int(icfg.max_samples) // (int(icfg.steps_per_round) * GPU_MIN_ROUNDS_KEPT)))
     n = int(num_envs)
     if not icfg.teacher_only and n * int(icfg.steps_per_round) > int(icfg.max_samples):
         raise ConfigError(f"num_envs={n} x imitation.steps_per_round={icfg.steps_per_round} = "
@@ -120,7 +120,7 @@ def imitate(cfg: DictConfig, run_dir: str):
     n = imitation_num_envs(train_cfg.num_envs, device, icfg)
     train_cfg.num_envs = n
     train_cfg.device = device
-    env_cfg = collection_env_cfg(build_env_cfg(train_cfg, num_envs=int(n)), icfg)
+    env_cfg = collection_env_cfg(build_env_cfg(train_cfg, num_envs=n), icfg)
     fix = _require_hfield_fix(train_cfg, env_cfg, None)
     torch.manual_seed(env_cfg.seed)
     log_dir = None if icfg.teacher_only else str(train_cfg.log_dir) if train_cfg.get("log_dir") else run_dir

@@ -90,9 +90,9 @@ class TerrainCurriculum:
         self.levels.copy_(new)  # in place: views and captured graphs keep seeing the levels
 
     def state_dict(self) -> dict:
-        """What a checkpoint keeps of the curriculum: each env's level and column, and the grid's shape."""
-        return {"levels": self.levels.cpu().clone(), "cols": self.cols.cpu().clone(),
-                "num_rows": self.num_rows, "num_cols": self.num_cols}
+        """What a checkpoint keeps of the curriculum: each env's level and the grid's shape (the columns
+        follow from the env index and the grid)."""
+        return {"levels": self.levels.cpu().clone(), "num_rows": self.num_rows, "num_cols": self.num_cols}
 
     def load_state_dict(self, state: dict) -> str:
         """Take a checkpoint's levels (a resume: the curriculum goes on where it stopped, not from the
@@ -104,7 +104,6 @@ class TerrainCurriculum:
             return (f"terrain levels not restored: the checkpoint's {n} envs on a {rows} x {cols} grid, "
                     f"this run's {self.num_envs} on {self.num_rows} x {self.num_cols} (initial levels drawn)")
         self.levels.copy_(state["levels"].to(self.device))  # in place, as update()
-        self.cols.copy_(state["cols"].to(self.device))
         return f"terrain levels restored (mean level {float(self.mean_level()):.2f}; each env moves there at its next reset)"
 
     def env_origins(self) -> torch.Tensor:
