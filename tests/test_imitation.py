@@ -274,22 +274,24 @@ def test_the_collections_worlds_fit_the_aggregate():
 
 
 def test_the_imitation_defaults_are_the_shipped_checkpoints_recipe():
-    """`python scripts/imitate.py` (no keys) runs the imitation that made checkpoints/lunar_pronk_dual.pt: every
-    imitation key its provenance records is the default, but where to write and how often."""
+    """`python scripts/imitate.py device=cuda imitation.rounds=30` runs the imitation that made
+    checkpoints/lunar_pronk_dual.pt (checkpoints/README.md): every imitation key its provenance records is the
+    default but the rounds (and where to write and how often), and its worlds are num_envs=auto's on a GPU."""
     import dataclasses
     from pathlib import Path
 
     from dhim.algo.imitation_config import ImitationCfg
     from dhim.checkpoint import load_checkpoint
+    from dhim.imitate import imitation_num_envs
 
     ck = load_checkpoint(str(Path(__file__).resolve().parents[1] / "checkpoints" / "lunar_pronk_dual.pt"))
-    # keys added after the shipped checkpoint was made, at the value that is the behaviour it was made with
-    added_since = {"teacher_roll_gain": 0.0}
-    made = {**added_since, **ck["provenance"]["imitation"]}
-    defaults = dataclasses.asdict(ImitationCfg())
+    shipped_keys = {"rounds": 30}  # the command's imitation.* keys
+    made = ck["provenance"]["imitation"]
+    defaults = {**dataclasses.asdict(ImitationCfg()), **shipped_keys}
     differ = {k: (made[k], defaults[k]) for k in defaults if k not in ("save_interval", "teacher_only") and made[k] != defaults[k]}
     assert not differ, f"the shipped checkpoint's imitation keys (made, default) that differ: {differ}"
-    assert ck["provenance"]["num_envs"] == 64  # the CPU default of num_envs=auto
+    assert ck["provenance"]["num_envs"] == imitation_num_envs("auto", "cuda", ImitationCfg(**shipped_keys)) == 500
+    assert ck["provenance"]["machine"].startswith("NVIDIA")  # device=cuda
 
 
 def test_the_teachers_label_options_are_one_table_for_the_imitation_and_a_fine_tunes_labels():
