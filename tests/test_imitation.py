@@ -392,6 +392,27 @@ def test_a_teacher_that_holds_its_push_labels_the_extension_past_the_push_off():
         _standing_teacher(push_hold_steps=11)
 
 
+def test_the_teachers_options_and_the_imitation_keys_share_their_bounds():
+    """ScriptedController and ImitationCfg.validate take the same ranges (dhim.envs.scripted_limits): a value
+    just inside each is accepted by both, one just outside refused by both, naming the option."""
+    from dhim.algo.imitation_config import ImitationCfg
+    from dhim.envs.scripted import ScriptedController
+    from dhim.envs.scripted_limits import H_OFFSET_RANGE_M, RETRY_STEPS, ROLL_GAIN_MAX
+
+    env = _teacher_env(2)
+    cases = (("push_hold_steps", "teacher_push_hold_steps", RETRY_STEPS, RETRY_STEPS + 1),
+             ("h_offset", "teacher_h_offset", H_OFFSET_RANGE_M[1], H_OFFSET_RANGE_M[1] + 0.01),
+             ("h_offset", "teacher_h_offset", H_OFFSET_RANGE_M[0], H_OFFSET_RANGE_M[0] - 0.01),
+             ("roll_gain", "teacher_roll_gain", ROLL_GAIN_MAX, ROLL_GAIN_MAX + 0.01))
+    for kw, key, inside, outside in cases:
+        ImitationCfg(**{key: inside}).validate()
+        assert getattr(ScriptedController(env, ["pronk_fwd"] * 2, **{kw: inside}), kw) == inside
+        with pytest.raises(ConfigError, match=f"imitation.{key}"):
+            ImitationCfg(**{key: outside}).validate()
+        with pytest.raises(ValueError, match=kw):
+            ScriptedController(env, ["pronk_fwd"] * 2, **{kw: outside})
+
+
 def test_a_teacher_with_a_height_offset_pushes_harder_and_flies_higher():
     """h_offset: the push-off is sized for h_cmd + h_offset (at the start and after a reset), and the
     pronk it drives flies higher than the one for h_cmd (the same worlds, one cycle each)."""

@@ -7,10 +7,11 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from dhim.envs.scripted_limits import H_OFFSET_RANGE_M, PRONKS, RETRY_STEPS, ROLL_GAIN_MAX
 from dhim.utils.config import ConfigError
 
-#: the scripted behaviours a student may imitate (dhim.envs.scripted.PRONKS)
-TEACHERS = ("pronk", "pronk_fwd")
+#: the scripted behaviours a student may imitate (dhim.envs.scripted's pronks)
+TEACHERS = PRONKS
 
 #: the teacher's label options: ScriptedController's keyword -> (ImitationCfg's key, the value where a
 #: checkpoint's imitation keys lack it: a run not started from an imitation, or one made before the key
@@ -130,14 +131,17 @@ class ImitationCfg:
             v = getattr(self, key)
             if int(v) != v or v < (0 if key == "rounds" else 1):
                 raise ConfigError(f"{path}.{key} must be a positive integer, got {v!r}")
-        if int(self.teacher_push_hold_steps) != self.teacher_push_hold_steps or not 0 <= self.teacher_push_hold_steps <= 10:
-            raise ConfigError(f"{path}.teacher_push_hold_steps must be an integer in [0, 10] (the teacher's retry), "
-                              f"got {self.teacher_push_hold_steps!r}")
-        if not -0.2 <= self.teacher_h_offset <= 0.3:
-            raise ConfigError(f"{path}.teacher_h_offset must be in [-0.2, 0.3] m (the push-off's range), "
+        hold = self.teacher_push_hold_steps
+        if int(hold) != hold or not 0 <= hold <= RETRY_STEPS:
+            raise ConfigError(f"{path}.teacher_push_hold_steps must be an integer in [0, {RETRY_STEPS}] (the teacher's "
+                              f"retry), got {hold!r}")
+        lo, hi = H_OFFSET_RANGE_M
+        if not lo <= self.teacher_h_offset <= hi:
+            raise ConfigError(f"{path}.teacher_h_offset must be in [{lo}, {hi}] m (the push-off's range), "
                               f"got {self.teacher_h_offset!r}")
-        if not 0.0 <= self.teacher_roll_gain <= 2.0:
-            raise ConfigError(f"{path}.teacher_roll_gain must be in [0, 2] (per rad of roll), got {self.teacher_roll_gain!r}")
+        if not 0.0 <= self.teacher_roll_gain <= ROLL_GAIN_MAX:
+            raise ConfigError(f"{path}.teacher_roll_gain must be in [0, {ROLL_GAIN_MAX}] (per rad of roll), "
+                              f"got {self.teacher_roll_gain!r}")
         if int(self.final_actor_steps) != self.final_actor_steps or self.final_actor_steps < 0:
             raise ConfigError(f"{path}.final_actor_steps must be an integer >= 0, got {self.final_actor_steps!r}")
         if self.estimator_steps < 0:

@@ -35,10 +35,10 @@ import math
 import torch
 
 from dhim.envs.math_utils import heading
+from dhim.envs.scripted_limits import H_OFFSET_RANGE_M, PRONKS, RETRY_STEPS, ROLL_GAIN_MAX
 
 BEHAVIOURS = ("stand", "shuffle", "bob", "rear", "pronk", "pronk_fwd")
 #: the pronking behaviours: the grid's claim is that the better paid of them beats every other one
-PRONKS = ("pronk", "pronk_fwd")
 
 # joint offsets [rad] of the scripted poses, per leg (hip, thigh, calf); legs FR, FL, RR, RL
 _CROUCH = (0.0, 0.4, -0.5)
@@ -65,11 +65,6 @@ LEAN_PER_MPS, LEAN_GAIN, LEAN_MAX, LEAN_FRONT = 0.8, 0.3, 0.6, 1.2
 #: landings of a travelling pronk build up roll over the cycles; a term in the roll angle that
 #: lengthens the low side did not help, one that shortens it does at low speed: roll_gain below)
 PITCH_SHIFT_GAIN, PITCH_SHIFT_MAX, ROLL_KD = 0.1, 0.3, 0.2
-#: the largest roll_gain (ScriptedController): per rad of roll, along crouch - extend
-ROLL_GAIN_MAX = 2.0
-#: the pronks: policy steps on the ground after the push-off's end before the cycle restarts (a
-#: push that did not lift off; in the teacher's own pronk a flight starts within 2-3 steps)
-RETRY_STEPS = 10
 
 
 def push_for_h_cmd(h_cmd: torch.Tensor) -> torch.Tensor:
@@ -118,6 +113,8 @@ class ScriptedController:
         self.push_hold_steps = int(push_hold_steps)
         #: the pronks' push-off is sized (and, adapting, corrected) for an apex of h_cmd + h_offset [m]: a
         #: teacher whose student copies its push short (imitation's teacher_h_offset) labels a harder one
+        if not H_OFFSET_RANGE_M[0] <= h_offset <= H_OFFSET_RANGE_M[1]:
+            raise ValueError(f"h_offset must be in [{H_OFFSET_RANGE_M[0]}, {H_OFFSET_RANGE_M[1]}] m, got {h_offset!r}")
         self.h_offset = float(h_offset)
         #: pronk_fwd, travelling, in stance (crouch and push-off): the legs of the side that is down (by
         #: the trunk's roll) shorten by roll_gain per rad of roll (along crouch - extend), the other side's
