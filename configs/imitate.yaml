@@ -2,7 +2,7 @@
 # sim2real, estimator, algo: what the policy is for, saved as its checkpoint's config) plus the
 # imitation group (how the teacher's rollouts are collected and the student trained).
 #   python scripts/imitate.py                                # DAgger from pronk_fwd, CPU: 64 worlds
-#   python scripts/imitate.py device=cuda                    # a GPU: num_envs=auto is 500 worlds (below)
+#   python scripts/imitate.py device=cuda imitation.rounds=30  # a GPU: num_envs=auto is 500 worlds (below); the shipped one
 #   python scripts/imitate.py imitation.teacher_only=true    # the teacher's table, nothing written
 defaults:
   - config

@@ -2,7 +2,7 @@
 (or python scripts/imitate.py ..., the same command line)
 
   dhim-imitate                                   # pronk_fwd -> the default actor; CPU: 64 worlds, 18-33 min
-  dhim-imitate device=cuda                       # on a GPU: num_envs=auto is 500 worlds (docs/imitation.md)
+  dhim-imitate device=cuda imitation.rounds=30  # on a GPU: num_envs=auto is 500 worlds, ~7 s a round (the shipped one)
   dhim-imitate imitation.teacher_only=true       # only the teacher's table in the collection env
   dhim-train init=runs/<imitation run dir>       # then PPO fine-tunes it (a new run)
 The keys: docs/imitation.md (the imitation group) and docs/configuration.md (the rest, as train).
