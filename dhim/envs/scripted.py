@@ -35,10 +35,10 @@ import math
 import torch
 
 from dhim.envs.math_utils import heading
-from dhim.envs.scripted_limits import H_OFFSET_RANGE_M, PRONKS, RETRY_STEPS, ROLL_GAIN_MAX
+# PRONKS (re-exported): the pronking behaviours; the grid's claim is that the better paid of them beats every other one
+from dhim.envs.scripted_limits import H_OFFSET_RANGE_M, PRONKS, RETRY_STEPS, ROLL_GAIN_MAX  # noqa: F401
 
 BEHAVIOURS = ("stand", "shuffle", "bob", "rear", "pronk", "pronk_fwd")
-#: the pronking behaviours: the grid's claim is that the better paid of them beats every other one
 
 # joint offsets [rad] of the scripted poses, per leg (hip, thigh, calf); legs FR, FL, RR, RL
 _CROUCH = (0.0, 0.4, -0.5)
