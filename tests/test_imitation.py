@@ -213,6 +213,39 @@ def test_init_refuses_a_checkpoint_that_does_not_fit(dagger, tmp_path, edit, nee
     assert not list((tmp_path / "ft").glob("model_*.pt"))
 
 
+def test_the_aggregate_keeps_the_newest_rounds_in_one_buffer(dagger):
+    """max_samples holds 3 rounds: after 5 rounds the aggregate is rounds 3-5, each round's steps
+    contiguous, and it is written in place (one buffer once it holds 3 rounds, not a copy per round)."""
+    import dataclasses
+
+    from rsl_rl.storage import RolloutStorage
+
+    from dhim.algo.imitation import DHDAgger
+
+    runner, _ = dagger
+    n, t = 2, 5
+    obs = runner.env.get_observations()[:n]
+    storage = RolloutStorage("distillation", n, t, obs, [12], "cpu")
+    cfg = dataclasses.replace(runner.icfg, max_samples=3 * t * n, rounds=2)
+    alg = DHDAgger(runner.alg.student, runner.alg.teacher, storage, runner.alg.critic, cfg)
+    ptrs = []
+    for r in range(1, 6):
+        storage.observations[:] = obs.unsqueeze(0).expand(t, n) * r
+        storage.privileged_actions[:] = float(r)
+        storage.dones[:] = 0
+        alg.weights[:] = float(r)
+        assert alg._aggregate() == min(r, 3) * t * n
+        labels = alg.data["labels"]
+        rounds = [int(labels[i * t, 0, 0]) for i in range(min(r, 3))]
+        assert sorted(rounds) == list(range(max(1, r - 2), r + 1))  # the newest three
+        for i, k in enumerate(rounds):  # a round's steps stay together, and its obs and weights with it
+            assert bool((labels[i * t:(i + 1) * t] == k).all()) and bool((alg.data["weights"][i * t:(i + 1) * t] == k).all())
+            assert torch.allclose(alg.data["obs"]["policy"][i * t:(i + 1) * t], obs["policy"].unsqueeze(0).expand(t, n, -1) * k)
+        assert alg.rounds_kept == [t] * min(r, 3)
+        ptrs.append(alg.data["labels"].data_ptr())
+    assert len(set(ptrs[2:])) == 1  # full at 3 rounds: later rounds are written in place
+
+
 def test_the_critics_targets_follow_ppos_rule():
     """GAE by hand on 3 steps: a time-out bootstraps with γ·V(s), a termination does not."""
     from dhim.algo.imitation import gae_returns

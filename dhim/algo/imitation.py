@@ -128,8 +128,10 @@ class DHDAgger(Distillation):
         #: larger on the student's own trajectories, docs/imitation.md)
         self.own_err = torch.zeros(4, device=device)
         self.last_obs: TensorDict | None = None
-        #: the aggregate: rounds stacked along time, [T_total, N] (obs, labels, dones, loss weights)
-        self.data: dict | None = None
+        #: the aggregate's buffer (obs, labels, dones, loss weights): room for ``_slots`` rounds stacked
+        #: along time, [_slots * T, N], written in place; ``data`` is its filled part
+        self._buf: dict | None = None
+        self._slots = self._filled = self._next = 0
         set_action_std(self._raw_student, cfg.student_std)
 
     # ------------------------------------------------------------------ collection
@@ -160,23 +162,48 @@ class DHDAgger(Distillation):
         self.last_obs = obs.clone()
 
     # ------------------------------------------------------------------ update
+    @property
+    def data(self) -> dict | None:
+        """The aggregate: its rounds stacked along time, [rounds * T, N] (each round's T steps contiguous;
+        once the buffer is full, a new round takes the oldest one's place, so not in age order)."""
+        if self._buf is None:
+            return None
+        rows = self._filled * self.storage.num_transitions_per_env
+        return {k: v[:rows] for k, v in self._buf.items()}
+
+    @property
+    def rounds_kept(self) -> list[int]:
+        """The steps of each round in the aggregate, in its order."""
+        return [self.storage.num_transitions_per_env] * self._filled
+
     def _aggregate(self) -> int:
-        """Append this round's rollout to the aggregate (dropping the oldest rounds past
-        ``max_samples``); returns the aggregate's size in samples."""
+        """Copy this round's rollout into the aggregate, in the place of the oldest round once it holds
+        the newest ``max_samples // (T·N)`` rounds (at least one); returns its size in samples. The
+        buffer is allocated once, for the run's rounds (``cfg.rounds``, at most that many): appending
+        by concatenation held the aggregate twice at every round (12.3 GB per run on a GPU at 1 M
+        samples, docs/results/2026-12-21_h100_dagger_draws)."""
         st = self.storage
-        block = {"obs": st.observations.clone(), "labels": st.privileged_actions.clone(),
-                 "dones": st.dones.squeeze(-1).clone(), "weights": self.weights.clone()}
-        n = st.num_envs
-        if self.data is None:
-            self.data = block
-            self.rounds_kept = [st.num_transitions_per_env]
-        else:
-            self.data = {k: torch.cat([self.data[k], v], 0) for k, v in block.items()}
-            self.rounds_kept.append(st.num_transitions_per_env)
-        while sum(self.rounds_kept) * n > self.cfg.max_samples and len(self.rounds_kept) > 1:
-            drop = self.rounds_kept.pop(0)
-            self.data = {k: v[drop:] for k, v in self.data.items()}
-        return sum(self.rounds_kept) * n
+        t, n = st.num_transitions_per_env, st.num_envs
+        keep = max(1, int(self.cfg.max_samples) // (t * n))
+        block = {"obs": st.observations, "labels": st.privileged_actions, "dones": st.dones.squeeze(-1),
+                 "weights": self.weights}
+        if self._filled == self._slots and self._slots < keep:  # no room yet: the first round, or more than planned
+            slots = min(keep, max(int(self.cfg.rounds), 2 * self._slots, 1))
+            buf = {k: v.unsqueeze(0).expand(slots, *v.shape).clone().flatten(0, 1) for k, v in block.items()}
+            if self._buf is not None:
+                rows = self._filled * t
+                for k, v in buf.items():
+                    v[:rows] = self._buf[k][:rows]
+            self._buf, self._slots = buf, slots
+        if self._filled < self._slots:
+            slot = self._filled
+            self._filled += 1
+        else:  # full: the oldest round's slot
+            slot = self._next
+            self._next = (self._next + 1) % self._slots
+        for k, v in block.items():
+            self._buf[k][slot * t:(slot + 1) * t] = v
+        return self._filled * t * n
 
     def _future_masks(self) -> dict[str, torch.Tensor]:
         """Per branch, [T_total·N] whether o_{t+δ} lies in the same episode and the same round."""
