@@ -62,6 +62,24 @@ def test_evaluate_on_the_curriculum_terrain_covers_all_nine_types(curriculum_run
     assert _section(r.stdout, "by speed") == ["0.3", "0.7"]
 
 
+def test_two_checkpoints_are_compared_on_the_same_episodes(curriculum_run, tmp_path):
+    """The same checkpoint twice in one run: every episode is the same, so the paired difference is
+    exactly zero; each row's jumps and survival carry their standard error, in the CSV too."""
+    ck = str(curriculum_run / "model_1.pt")
+    r = run("scripts/evaluate.py", "--checkpoint", ck, ck, "--labels", "a", "b", "--episodes", "2", "--speeds", "0.5",
+            "--episode-length-s", "0.5", "--device", "cpu", "--out", str(tmp_path), timeout=300)
+    lines = r.stdout.splitlines()
+    i = next(k for k, line in enumerate(lines) if line.startswith("### against a, episode by episode"))
+    assert lines[i + 2].split("|")[2:4] == [" Jumps/ep. ", " Survival (s) "]
+    assert lines[i + 4] == "| b | 0.00 ± 0.00 | 0.00 ± 0.00 |"
+    row = next(line for line in lines if line.startswith("| a |"))
+    assert row.count(" ± ") >= 2  # survival and jumps at least (no jump: no landing or height error)
+    with open(tmp_path / "table1.csv") as f:
+        overall = [x for x in csv.DictReader(f) if x["terrain"] == "all"]
+    assert [x["label"] for x in overall] == ["a", "b"]
+    assert float(overall[0]["Survival (s) SE"]) >= 0.0 and overall[0]["Jumps/ep. SE"] != ""
+
+
 def test_evaluate_on_a_terrain_preset_with_levels_and_types(curriculum_run, tmp_path):
     # uneven_ground: 4 x 4 patches, columns flat / perlin_flat x 2 / discrete_obstacles
     r = run("scripts/evaluate.py", "--checkpoint", str(curriculum_run / "model_1.pt"), "--labels", "ours",
@@ -200,6 +218,12 @@ def test_table_one_counts_jumps_so_that_standing_cannot_pass_for_pronking():
     s = m.summary()
     assert s["Jumps/ep."] == pytest.approx(6.0) and s["Jumped (%)"] == pytest.approx(200.0 / 3)
     assert s["Landing SR (%)"] == pytest.approx(100.0 * 15 / 18) and s["Height Err. (m)"] == pytest.approx(0.66 / 18)
+    # one standard error over the episodes: a mean's, and the per-jump columns' a ratio's (the delta method)
+    assert s["Jumps/ep. SE"] == pytest.approx(6.0 / 3 ** 0.5) and s["Survival (s) SE"] == pytest.approx(8.0 / 3)
+    assert s["Height Err. (m) SE"] == pytest.approx((0.0128 / 6) ** 0.5 / 6)  # residuals 0, -0.08, +0.08
+    assert s["Landing SR (%) SE"] == pytest.approx(100.0 * (2.0 / 6) ** 0.5 / 6)  # residuals 0, +1, -1
+    from dhim.eval.metrics import format_table
+    assert "| 6.00 ± 3.46 |" in format_table([("x", s)])
     stand = m.summary(t([True, False, False]))
     assert stand["Survival (s)"] == 20.0 and stand["Jumps/ep."] == 0.0 and stand["Jumped (%)"] == 0.0
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import torch
 
-from dhim.eval.metrics import TABLE_COLUMNS, EpisodeMetrics, format_table
+from dhim.eval.metrics import SE_COLUMNS, TABLE_COLUMNS, EpisodeMetrics, format_table, mean_se
 from dhim.inference import LoadedPolicy, eval_h_cmd, load_policy
 from dhim.terrain.config import TERRAIN_TYPES
 
@@ -178,13 +178,45 @@ def evaluate_checkpoint(path: str, spec: EvalSpec) -> dict:
     by_speed = [(v, metrics.summary(speed_of == si)) for si, v in enumerate(spec.speeds)]
     return {"path": pol.path, "variant": pol.variant, "iteration": int(pol.ckpt["iter"]), "h_cmd_m": h_mid,
             "overall": metrics.summary(), "cells": cells, "by_type": by_type, "by_speed": by_speed,
-            "episodes": n}
+            "episodes": n, "per_episode": {k: v.cpu() for k, v in metrics.result.items()}}
+
+
+#: per-episode quantities compared episode by episode between checkpoints (paired_differences)
+PAIRED = (("Jumps/ep.", "jumps"), ("Survival (s)", "survival_s"))
+
+
+def paired_differences(results: list[tuple[str, dict]]) -> list[tuple[str, dict[str, float]]]:
+    """Each later checkpoint against the first, episode by episode: one run of the protocol gives every
+    checkpoint the same episodes (cell, level, column, commands), so the difference of a per-episode
+    quantity has a far smaller error than the two columns' errors together. (label, {column: mean
+    difference, "<column> SE": its standard error}); [] for one checkpoint. A checkpoint whose episodes
+    are not the first's (its own training terrain: other types) is left out."""
+    if len(results) < 2:
+        return []
+    layout = lambda r: (r["episodes"], [(name, v, s["episodes"]) for name, v, s in r["cells"]])  # noqa: E731
+    base = results[0][1]["per_episode"]
+    out = []
+    for label, r in results[1:]:
+        if layout(r) != layout(results[0][1]):
+            continue
+        row = {}
+        for column, key in PAIRED:
+            d = r["per_episode"][key] - base[key]
+            row[column], row[f"{column} SE"] = float(d.mean()), mean_se(d)
+        out.append((label, row))
+    return out
 
 
 def write_tables(results: list[tuple[str, dict]], out_dir: str | None) -> str:
     """Markdown (returned) + CSV/MD files of Table I, and the per-type/speed breakdown."""
     table = format_table([(label, r["overall"]) for label, r in results])
-    lines = ["## Table I (simulation)", "", table, ""]
+    lines = ["## Table I (simulation)", "", table, "",
+             "(± one standard error over each row's episodes)", ""]
+    paired = paired_differences(results)
+    if paired:
+        cols = tuple(c for c, _ in PAIRED)
+        lines += [f"### against {results[0][0]}, episode by episode (the same episodes; difference ± its standard error)",
+                  "", format_table(paired, columns=cols), ""]
     for label, r in results:
         lines += [f"### {label}: by terrain type", "",
                   format_table([(name, s) for name, s in r["by_type"]], first="Terrain"), "",
@@ -197,12 +229,14 @@ def write_tables(results: list[tuple[str, dict]], out_dir: str | None) -> str:
         (out / "table1.md").write_text(md)
         with open(out / "table1.csv", "w", newline="") as f:
             w = csv.writer(f)
-            w.writerow(["label", "checkpoint", "terrain", "speed_mps", *TABLE_COLUMNS, "episodes"])
+            se = [f"{c} SE" for c in SE_COLUMNS]
+            w.writerow(["label", "checkpoint", "terrain", "speed_mps", *TABLE_COLUMNS, "episodes", *se])
             for label, r in results:
                 w.writerow([label, r["path"], "all", "all", *[_num(r["overall"][c]) for c in TABLE_COLUMNS],
-                            r["overall"]["episodes"]])
+                            r["overall"]["episodes"], *[_num(r["overall"][c]) for c in se]])
                 for name, v, s in r["cells"]:
-                    w.writerow([label, r["path"], name, v, *[_num(s[c]) for c in TABLE_COLUMNS], s["episodes"]])
+                    w.writerow([label, r["path"], name, v, *[_num(s[c]) for c in TABLE_COLUMNS], s["episodes"],
+                                *[_num(s[c]) for c in se]])
     return md
 
 

@@ -9,6 +9,10 @@
 - jumps per episode and the share of episodes with at least one jump (ours, beside the paper's
   columns): a policy that stands survives every episode and must not read as one that pronks.
 
+Survival, landing success, height error and jumps come with one standard error over the episodes
+(``"<column> SE"``; the tables print ``value ± SE``): the episodes are the independent units, so the
+per-jump columns' errors are a ratio's (the delta method over episodes), not a count of jumps.
+
 A jump is a flight of the policy's (dhim/envs/jumps.py: >= min_air_steps policy steps with no
 foot down, rising above h_thr); a landing is a jump's touchdown, so landings = jumps and the
 jump count is the one counter of both (the env's ``last_episode["landings"]`` is an alias).
@@ -25,6 +29,25 @@ from dhim.envs.jumps import landing_summary
 ESTIMATES = ("v_x", "v_y", "v_z", "h")  #: order of the estimator outputs and of est_target
 TABLE_COLUMNS = ("v_z MSE", "v_x MSE", "v_y MSE", "h MSE", "Survival (s)", "Landing SR (%)", "Height Err. (m)",
                  "Jumps/ep.", "Jumped (%)")
+#: the columns that get a standard error over episodes (the summary's ``"<column> SE"``)
+SE_COLUMNS = ("Survival (s)", "Landing SR (%)", "Height Err. (m)", "Jumps/ep.")
+
+
+def mean_se(x: torch.Tensor) -> float:
+    """The standard error of the mean of per-episode values (NaN under two episodes)."""
+    n = x.numel()
+    return float(x.float().std() / n ** 0.5) if n > 1 else float("nan")
+
+
+def ratio_se(a: torch.Tensor, b: torch.Tensor) -> float:
+    """The standard error of sum(a) / sum(b) over episodes (per-episode totals a, b; e.g. apex error and
+    jumps): the delta method, sqrt(sum((a_i - R b_i)^2) / (n (n - 1))) / mean(b). NaN under two
+    episodes or without any b."""
+    n, tb = a.numel(), float(b.sum())
+    if n < 2 or tb <= 0:
+        return float("nan")
+    r = float(a.sum()) / tb
+    return float(((a - r * b).square().sum() / (n * (n - 1))).sqrt()) / (tb / n)
 
 
 @dataclass
@@ -79,11 +102,16 @@ class EpisodeMetrics:
         out["time-outs (%)"] = float(100.0 * r["time_out"].mean()) if m.any() else float("nan")
         out["Jumps/ep."] = float(r["jumps"].mean()) if m.any() else float("nan")
         out["Jumped (%)"] = float(100.0 * (r["jumps"] > 0).float().mean()) if m.any() else float("nan")
+        out["Survival (s) SE"] = mean_se(r["survival_s"])
+        out["Jumps/ep. SE"] = mean_se(r["jumps"])
+        out["Landing SR (%) SE"] = 100.0 * ratio_se(r["landing_successes"], r["jumps"])
+        out["Height Err. (m) SE"] = ratio_se(r["apex_err_sum"], r["jumps"])
         return out
 
 
 def format_table(rows: list[tuple[str, dict[str, float]]], columns=TABLE_COLUMNS, first="Method") -> str:
-    """A Markdown table, one row per (label, summary)."""
+    """A Markdown table, one row per (label, summary); a column whose ``"<column> SE"`` the summary
+    holds reads ``value ± SE``."""
 
     def fmt(c: str, v: float) -> str:
         if v != v:  # NaN: not measured (e.g. no estimator)
@@ -100,5 +128,9 @@ def format_table(rows: list[tuple[str, dict[str, float]]], columns=TABLE_COLUMNS
 
     head = f"| {first} | " + " | ".join(columns) + " |"
     sep = "|" + "---|" * (len(columns) + 1)
-    body = [f"| {label} | " + " | ".join(fmt(c, s.get(c, float("nan"))) for c in columns) + " |" for label, s in rows]
+    def cell(c: str, s: dict) -> str:
+        v, se = s.get(c, float("nan")), s.get(f"{c} SE", float("nan"))
+        return fmt(c, v) if v != v or se != se else f"{fmt(c, v)} ± {fmt(c, se)}"
+
+    body = [f"| {label} | " + " | ".join(cell(c, s) for c in columns) + " |" for label, s in rows]
     return "\n".join([head, sep, *body])
