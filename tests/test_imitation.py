@@ -244,6 +244,12 @@ def test_the_aggregate_keeps_the_newest_rounds_in_one_buffer(dagger):
         assert alg.rounds_kept == [t] * min(r, 3)
         ptrs.append(alg.data["labels"].data_ptr())
     assert len(set(ptrs[2:])) == 1  # full at 3 rounds: later rounds are written in place
+    # an aggregate larger than the memory there is: refused at its first round, naming the keys and the sizes
+    huge = DHDAgger(runner.alg.student, runner.alg.teacher, storage, runner.alg.critic,
+                    dataclasses.replace(runner.icfg, max_samples=10**13, rounds=10**8))
+    with pytest.raises(ConfigError, match=r"imitation: the aggregate needs [0-9.]+ GiB \(1000000000 samples of 4\.[0-9] KiB.*"
+                                          r"imitation\.max_samples"):
+        huge._aggregate()
 
 
 def test_the_critics_targets_follow_ppos_rule():

@@ -42,10 +42,38 @@ from dhim.algo.actor import set_action_std
 from dhim.algo.imitation_config import ImitationCfg
 from dhim.algo.ppo import _to_floats, train_estimator
 from dhim.estimator import future_mask
+from dhim.utils.config import ConfigError
 
 #: samples per forward pass when the aggregate's actor input is computed (bounds the memory of the
 #: estimator's long-history pass)
 LATENT_CHUNK = 16384
+
+
+def free_memory_bytes(device) -> int | None:
+    """Bytes a new allocation may take on ``device``: the card's free memory, or the host's available
+    memory for the CPU (Linux's MemAvailable); None where it cannot be read."""
+    device = torch.device(device)
+    if device.type == "cuda":
+        return int(torch.cuda.mem_get_info(device)[0])
+    try:
+        with open("/proc/meminfo") as f:
+            kb = next(int(line.split()[1]) for line in f if line.startswith("MemAvailable:"))
+        return kb * 1024
+    except (OSError, StopIteration, ValueError):
+        return None
+
+
+def check_aggregate_fits(sample_bytes: int, samples: int, device, cfg: ImitationCfg, rounds: int) -> None:
+    """A ConfigError naming the keys when the aggregate's buffer (``samples`` of ``sample_bytes``) is
+    more than ``device`` has free: a run that would otherwise fail out of memory at its first update,
+    or later, is refused at once with the sizes."""
+    need, free = sample_bytes * samples, free_memory_bytes(device)
+    if free is not None and need > free:
+        raise ConfigError(
+            f"imitation: the aggregate needs {need / 2**30:.1f} GiB ({samples} samples of {sample_bytes / 1024:.1f} KiB, "
+            f"{rounds} rounds: the run's imitation.rounds, at most imitation.max_samples={cfg.max_samples} samples) "
+            f"but {device} has {free / 2**30:.1f} GiB free: lower imitation.max_samples, imitation.rounds, num_envs "
+            f"or imitation.steps_per_round")
 
 
 class ScriptedTeacher(nn.Module):
@@ -189,6 +217,9 @@ class DHDAgger(Distillation):
                  "weights": self.weights}
         if self._filled == self._slots and self._slots < keep:  # no room yet: the first round, or more than planned
             slots = min(keep, max(int(self.cfg.rounds), 2 * self._slots, 1))
+            sample_bytes = sum(v.element_size() * v[0, 0].numel() for v in block["obs"].values())
+            sample_bytes += sum(block[k].element_size() * block[k][0, 0].numel() for k in ("labels", "dones", "weights"))
+            check_aggregate_fits(sample_bytes, slots * t * n, self.device, self.cfg, slots)
             buf = {k: v.unsqueeze(0).expand(slots, *v.shape).clone().flatten(0, 1) for k, v in block.items()}
             if self._buf is not None:
                 rows = self._filled * t
