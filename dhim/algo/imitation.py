@@ -50,11 +50,13 @@ LATENT_CHUNK = 16384
 
 
 def free_memory_bytes(device) -> int | None:
-    """Bytes a new allocation may take on ``device``: the card's free memory, or the host's available
-    memory for the CPU (Linux's MemAvailable); None where it cannot be read."""
+    """Bytes a new allocation may take on ``device``: the card's free memory and what torch's caching
+    allocator holds unused there, or the host's available memory for the CPU (Linux's MemAvailable);
+    None where it cannot be read."""
     device = torch.device(device)
     if device.type == "cuda":
-        return int(torch.cuda.mem_get_info(device)[0])
+        cached = torch.cuda.memory_reserved(device) - torch.cuda.memory_allocated(device)
+        return int(torch.cuda.mem_get_info(device)[0]) + int(cached)
     try:
         with open("/proc/meminfo") as f:
             kb = next(int(line.split()[1]) for line in f if line.startswith("MemAvailable:"))
