@@ -219,8 +219,8 @@ class DHDAgger(Distillation):
                  "weights": self.weights}
         if self._filled == self._slots and self._slots < keep:  # no room yet: the first round, or more than planned
             slots = min(keep, max(int(self.cfg.rounds), 2 * self._slots, 1))
-            sample_bytes = sum(v.element_size() * v[0, 0].numel() for v in block["obs"].values())
-            sample_bytes += sum(block[k].element_size() * block[k][0, 0].numel() for k in ("labels", "dones", "weights"))
+            leaves = [*block["obs"].values(), block["labels"], block["dones"], block["weights"]]
+            sample_bytes = sum(x.element_size() * x[0, 0].numel() for x in leaves)
             check_aggregate_fits(sample_bytes, slots * t * n, self.device, self.cfg, slots)
             buf = {k: v.unsqueeze(0).expand(slots, *v.shape).clone().flatten(0, 1) for k, v in block.items()}
             if self._buf is not None:

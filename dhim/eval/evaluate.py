@@ -193,11 +193,14 @@ def paired_differences(results: list[tuple[str, dict]]) -> list[tuple[str, dict[
     are not the first's (its own training terrain: other types) is left out."""
     if len(results) < 2:
         return []
-    layout = lambda r: (r["episodes"], [(name, v, s["episodes"]) for name, v, s in r["cells"]])  # noqa: E731
-    base = results[0][1]["per_episode"]
+    def layout(r: dict) -> tuple:
+        return r["episodes"], [(name, v, s["episodes"]) for name, v, s in r["cells"]]
+
+    first = results[0][1]
+    base, base_layout = first["per_episode"], layout(first)
     out = []
     for label, r in results[1:]:
-        if layout(r) != layout(results[0][1]):
+        if layout(r) != base_layout:
             continue
         row = {}
         for column, key in PAIRED:

@@ -128,6 +128,7 @@ def format_table(rows: list[tuple[str, dict[str, float]]], columns=TABLE_COLUMNS
 
     head = f"| {first} | " + " | ".join(columns) + " |"
     sep = "|" + "---|" * (len(columns) + 1)
+
     def cell(c: str, s: dict) -> str:
         v, se = s.get(c, float("nan")), s.get(f"{c} SE", float("nan"))
         return fmt(c, v) if v != v or se != se else f"{fmt(c, v)} ± {fmt(c, se)}"
