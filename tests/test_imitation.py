@@ -252,6 +252,53 @@ def test_the_aggregate_keeps_the_newest_rounds_in_one_buffer(dagger):
         huge._aggregate()
 
 
+def test_the_behaviour_loss_trains_the_estimators_latents_only_when_asked(dagger):
+    """imitation.estimator_behavior_lr > 0: the actor fit moves the estimator's latent outputs (h_s, h_l)
+    and the layers below them, never its estimates' rows (v, h stay its regression's); off, the actor
+    fit leaves the estimator exactly as it was."""
+    import dataclasses
+
+    from rsl_rl.storage import RolloutStorage
+
+    from dhim.algo.imitation import DHDAgger
+
+    runner, _ = dagger
+    n, t = 4, 8
+    obs = runner.env.get_observations()[:n]
+    g = torch.Generator().manual_seed(3)
+    moved = {}
+    for joint in (False, True):
+        student = copy.deepcopy(runner.alg._raw_student)
+        storage = RolloutStorage("distillation", n, t, obs, [12], "cpu")
+        cfg = dataclasses.replace(runner.icfg, estimator_behavior_lr=1e-3 if joint else 0.0, actor_steps=5, mini_batch_size=16)
+        alg = DHDAgger(student, runner.alg.teacher, storage, copy.deepcopy(runner.alg.critic), cfg)
+        for key in storage.observations.keys():
+            x = storage.observations[key]
+            x[:] = obs[key].unsqueeze(0) + 0.1 * torch.randn(x.shape, generator=g)
+        storage.privileged_actions[:] = torch.randn(storage.privileged_actions.shape, generator=g)
+        storage.dones[:] = 0
+        before = {k: v.clone() for k, v in student.estimator.state_dict().items()}
+        alg._aggregate()
+        alg._fit_actor()
+        after = student.estimator.state_dict()
+        moved[joint] = {k for k in before if not torch.equal(before[k], after[k])}
+        if joint:
+            est = student.estimator
+            for enc, n_est in ((est.short_encoder, 1), (est.long_encoder, 3)):  # dual: v_z | h_s; v_x, v_y, h | h_l
+                last = [m for m in enc.modules() if isinstance(m, torch.nn.Linear)][-1]
+                name = next(k for k, v in est.named_parameters() if v is last.weight)
+                assert torch.equal(before[name][:n_est], last.weight[:n_est])  # the estimates' rows: untouched
+                assert not torch.equal(before[name][n_est:], last.weight[n_est:])  # the latents' rows: trained
+    assert moved[False] == set()
+    assert any("short_encoder" in k for k in moved[True]) and any("long_encoder" in k for k in moved[True])
+    assert not any("target_encoder" in k or "normalizer" in k for k in moved[True])
+    plain = copy.deepcopy(runner.alg._raw_student)  # a student without an estimator (estimator=none)
+    plain.estimator = None
+    with pytest.raises(ConfigError, match="imitation.estimator_behavior_lr"):
+        DHDAgger(plain, runner.alg.teacher, RolloutStorage("distillation", n, t, obs, [12], "cpu"), runner.alg.critic,
+                 dataclasses.replace(runner.icfg, estimator_behavior_lr=1e-4))
+
+
 def test_the_critics_targets_follow_ppos_rule():
     """GAE by hand on 3 steps: a time-out bootstraps with γ·V(s), a termination does not."""
     from dhim.algo.imitation import gae_returns
@@ -289,7 +336,8 @@ def test_bad_imitation_keys_fail_naming_them():
                        ("imitation.final_actor_steps=-1", "imitation.final_actor_steps"),
                        ("imitation.teacher_push_hold_steps=11", "imitation.teacher_push_hold_steps"),
                        ("imitation.teacher_h_offset=0.5", "imitation.teacher_h_offset"),
-                       ("imitation.teacher_roll_gain=-0.5", "imitation.teacher_roll_gain")):
+                       ("imitation.teacher_roll_gain=-0.5", "imitation.teacher_roll_gain"),
+                       ("imitation.estimator_behavior_lr=-1e-4", "imitation.estimator_behavior_lr")):
         with pytest.raises(ConfigError, match=needle.replace(".", r"\.")):
             split_config(compose([ov], config_name="imitate"))
 
@@ -325,7 +373,9 @@ def test_the_imitation_defaults_are_the_shipped_checkpoints_recipe():
 
     ck = load_checkpoint(str(Path(__file__).resolve().parents[1] / "checkpoints" / "lunar_pronk_dual.pt"))
     shipped_keys = {"rounds": 30}  # the command's imitation.* keys
-    made = ck["provenance"]["imitation"]
+    # keys added after the checkpoint was made: the behaviour it was made with, when it did not have them
+    added_since = {"teacher_ramps": False, "estimator_behavior_lr": 0.0}
+    made = {**added_since, **ck["provenance"]["imitation"]}
     defaults = {**dataclasses.asdict(ImitationCfg()), **shipped_keys}
     differ = {k: (made[k], defaults[k]) for k in defaults if k not in ("save_interval", "teacher_only") and made[k] != defaults[k]}
     assert not differ, f"the shipped checkpoint's imitation keys (made, default) that differ: {differ}"
@@ -344,14 +394,16 @@ def test_the_teachers_label_options_are_one_table_for_the_imitation_and_a_fine_t
     params = inspect.signature(ScriptedController).parameters
     assert set(TEACHER_OPTION_KEYS) <= set(params)
     cfg = ImitationCfg(teacher_push_hold_steps=3, teacher_h_offset=0.1, teacher_roll_gain=0.5)
-    assert cfg.teacher_options() == {"push_until_liftoff": True, "push_hold_steps": 3, "h_offset": 0.1, "roll_gain": 0.5}
+    assert cfg.teacher_options() == {"push_until_liftoff": True, "push_hold_steps": 3, "h_offset": 0.1, "roll_gain": 0.5,
+                                     "ramp": False}
     # a fine-tune of that imitation labels as it did (its provenance keeps dataclasses.asdict(cfg))
     import dataclasses
     assert teacher_options_of(dataclasses.asdict(cfg)) == cfg.teacher_options()
     # a run not started from an imitation, or a key added after its checkpoint: the behaviour before it
-    assert teacher_options_of({}) == {"push_until_liftoff": True, "push_hold_steps": 0, "h_offset": 0.0, "roll_gain": 0.0}
+    assert teacher_options_of({}) == {"push_until_liftoff": True, "push_hold_steps": 0, "h_offset": 0.0, "roll_gain": 0.0,
+                                      "ramp": False}
     old = teacher_options_of({"teacher_pushes_until_liftoff": False, "teacher_push_hold_steps": 6})
-    assert old == {"push_until_liftoff": False, "push_hold_steps": 6, "h_offset": 0.0, "roll_gain": 0.0}
+    assert old == {"push_until_liftoff": False, "push_hold_steps": 6, "h_offset": 0.0, "roll_gain": 0.0, "ramp": False}
     assert all(type(v) is type(params[k].default) for k, v in old.items())
 
 
@@ -429,6 +481,37 @@ def test_a_teacher_that_holds_its_push_labels_the_extension_past_the_push_off():
     assert a[1].abs().max() < 0.2  # past the hold: the nominal pose
     with pytest.raises(ValueError, match="push_hold_steps"):
         _standing_teacher(push_hold_steps=11)
+
+
+def test_a_ramping_teacher_labels_each_step_of_its_cycle_apart():
+    """ramp: the crouch deepens step by step from RAMP_FROM of its depth to all of it (without: all of it
+    at every step); in the air the held extension shrinks step by step to the nominal pose, on the
+    ground it stays the push."""
+    from dhim.envs.scripted import RAMP_FROM, ScriptedController
+
+    def depth(ctrl, k, pose):  # the label at clock k, projected on pose (the call advances the clock by 1)
+        ctrl.since_touchdown[:] = k - 1
+        a = ctrl()
+        cols = [i for i in range(12) if i % 3 != 1] if pose is not ctrl.crouch else list(range(12))
+        return float((a[0, cols] * pose[cols]).sum() / pose[cols].square().sum())
+
+    ramp, const = _standing_teacher(ramp=True, push_hold_steps=3), _standing_teacher()
+    n = ramp.crouch_steps
+    for k in range(n):
+        full = float((ramp.push[0] / 0.6).clamp(max=1.0))
+        assert depth(ramp, k, ramp.crouch) == pytest.approx(full * (RAMP_FROM + (1 - RAMP_FROM) * (k + 1) / n), abs=0.03)
+        assert depth(const, k, const.crouch) == pytest.approx(full, abs=0.03)
+    after_push = ramp.crouch_steps + ramp.extend_steps
+    extend = ramp.push[0].clamp(min=0.6) * ramp.extend_unit  # thighs left out below: pronk_fwd's lean
+    assert depth(ramp, after_push + 1, extend) == pytest.approx(1.0, abs=0.05)  # on the ground: the push
+    env = _teacher_env(2, "task.spawn.random_yaw=false", "task.spawn.air_fraction=1.0")
+    air = ScriptedController(env, ["pronk_fwd", "pronk_fwd"], ramp=True, push_hold_steps=3, push_until_liftoff=False)
+    air.reset(torch.ones(2, dtype=torch.bool))
+    assert not env.foot_contact.any()  # spawned in the air
+    extend = air.push[0].clamp(min=0.6) * air.extend_unit
+    shares = [depth(air, after_push + j, extend) for j in range(4)]
+    assert shares == pytest.approx([0.75, 0.5, 0.25, 0.0], abs=0.05)
+    assert air.pushing_now.tolist() == [False, False]  # past the hold
 
 
 def test_the_teachers_options_and_the_imitation_keys_share_their_bounds():

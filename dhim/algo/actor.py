@@ -114,6 +114,17 @@ class DHActorModel(MLPModel):
         with torch.no_grad():
             return self.estimator(obs[self.short_hist_group], obs[self.long_hist_group])
 
+    def observed(self, obs: TensorDict) -> torch.Tensor:
+        """normalize(o_t): the MLP's input without z_t."""
+        return super().get_latent(obs)
+
+    def z_with_latent_grad(self, short_hist: torch.Tensor, long_hist: torch.Tensor) -> torch.Tensor:
+        """z_t with the gradient of its latents h_s, h_l (its estimates detached), for an imitation's
+        behaviour loss that trains the latents (imitation.estimator_behavior_lr); PPO never calls it."""
+        estimates, z = self.estimator(short_hist, long_hist)
+        k = estimates.shape[-1]
+        return torch.cat([z[:, :k].detach(), z[:, k:]], dim=-1)
+
     def get_latent(
         self, obs: TensorDict, masks: torch.Tensor | None = None, hidden_state: HiddenState = None
     ) -> torch.Tensor:

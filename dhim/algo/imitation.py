@@ -139,9 +139,15 @@ class DHDAgger(Distillation):
         # the behaviour loss trains the MLP that maps [o_t, z_t] to the mean; the estimator has its
         # own optimizer and losses, the std is set, not learned
         self.optimizer = torch.optim.Adam(self._raw_student.mlp.parameters(), lr=cfg.learning_rate)
+        self.estimator = getattr(self._raw_student, "estimator", None)
+        if cfg.estimator_behavior_lr > 0:
+            if self.estimator is None:
+                raise ConfigError("imitation.estimator_behavior_lr: the student has no estimator (estimator=none)")
+            # the behaviour loss's gradient reaches the estimator's latents too (an Adam state of its own,
+            # beside the one of the estimator's own losses)
+            self.optimizer.add_param_group({"params": list(self.estimator.parameters()), "lr": cfg.estimator_behavior_lr})
         self.critic = critic.to(device)
         self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_learning_rate)
-        self.estimator = getattr(self._raw_student, "estimator", None)
         self.estimator_optimizer = estimator_optimizer
         self.gamma, self.lam = float(gamma), float(lam)
         self.beta = 1.0
@@ -324,15 +330,24 @@ class DHDAgger(Distillation):
         labels = self.data["labels"].flatten(0, 1)
         weights = self.data["weights"].flatten()
         total = labels.shape[0]
+        joint = self.cfg.estimator_behavior_lr > 0
         with torch.no_grad():
-            latent = torch.cat([student.get_latent(flat[i:i + LATENT_CHUNK]) for i in range(0, total, LATENT_CHUNK)])
+            if joint:  # o_t normalized once; z_t per minibatch, with its latents' gradient
+                latent = torch.cat([student.observed(flat[i:i + LATENT_CHUNK]) for i in range(0, total, LATENT_CHUNK)])
+                short = self.data["obs"][student.short_hist_group].flatten(0, 1)
+                long = self.data["obs"][student.long_hist_group].flatten(0, 1)
+                self.estimator.train()
+            else:
+                latent = torch.cat([student.get_latent(flat[i:i + LATENT_CHUNK]) for i in range(0, total, LATENT_CHUNK)])
         dist = student.distribution
         mb = min(self.cfg.mini_batch_size, total)
         steps = self.cfg.actor_steps + (self.cfg.final_actor_steps if final else 0)
+        params = [p for group in self.optimizer.param_groups for p in group["params"]]
         losses = []
         for _ in range(steps):
             idx = torch.randint(total, (mb,), device=self.device, generator=self.generator)
-            out = student.mlp(latent[idx])
+            x = torch.cat([latent[idx], student.z_with_latent_grad(short[idx], long[idx])], -1) if joint else latent[idx]
+            out = student.mlp(x)
             mean = dist.deterministic_output(out) if dist is not None else out  # the Gaussian's mean
             w = weights[idx]
             per_sample = self.loss_fn(mean, labels[idx], reduction="none").mean(-1)
@@ -340,7 +355,7 @@ class DHDAgger(Distillation):
             self.optimizer.zero_grad()
             loss.backward()
             if self.max_grad_norm:
-                nn.utils.clip_grad_norm_(student.mlp.parameters(), self.max_grad_norm)
+                nn.utils.clip_grad_norm_(params, self.max_grad_norm)
             self.optimizer.step()
             losses.append(loss.detach())
         # the loss of the round's last steps (the mean over all of them hides how far the fit got)

@@ -22,6 +22,7 @@ TEACHER_OPTION_KEYS: dict[str, tuple[str, bool | int | float]] = {
     "push_hold_steps": ("teacher_push_hold_steps", 0),
     "h_offset": ("teacher_h_offset", 0.0),
     "roll_gain": ("teacher_roll_gain", 0.0),
+    "ramp": ("teacher_ramps", False),
 }
 
 
@@ -64,6 +65,11 @@ class ImitationCfg:
     #: by this per rad of roll, the other side's lengthen (ScriptedController.roll_gain, 0 ... 2): on the
     #: plane at v_x^cmd 0.2 the teacher's falls were roll tilts, 0.39 per 20 s without, 0.03 at 0.5
     teacher_roll_gain: float = 0.0
+    #: the teacher's labels change at every step of a cycle but the flight's (ScriptedController.ramp): the
+    #: crouch deepens from half its depth to all of it, the held extension shrinks to the nominal pose once
+    #: airborne. Its clock (steps since the touchdown), which decides its action and which the policy does
+    #: not observe, is then readable from the policy's last action (docs/imitation.md)
+    teacher_ramps: bool = False
     #: the defaults (rounds, steps_per_round, actor_steps, final_actor_steps and the teacher's keys
     #: above) are the recipe of the shipped checkpoint: on this project's 2-core CPU (64 worlds) ~33 min.
     #: More, shorter rounds fit the student's own states better than 12 rounds of 250 steps with 1000
@@ -95,6 +101,14 @@ class ImitationCfg:
     mini_batch_size: int = 4096
     #: the estimator's own losses (DHPPO's L_DH, dhim.algo.ppo.train_estimator) over the aggregate
     estimator_steps: int = 20
+    #: > 0: the behaviour loss's gradient also trains the estimator's latents h_s, h_l (its estimates v, h
+    #: stay its regression's alone) at this lr, beside its own losses; 0: it does not (the estimator learns
+    #: from its own losses only, as under PPO). The teacher's action is a function of its phase clock (steps
+    #: since the touchdown), which o_t does not show: fitted on [o_t, z_t] with z_t from the estimator's own
+    #: losses, held-out label error 0.064; with the clock added 0.0003 (docs/imitation.md). The history the
+    #: estimator reads holds the clock (the last actions); this makes the latents carry it. PPO's update
+    #: never trains the estimator this way (SPEC); fine-tune such a checkpoint with init_hold_inputs=true
+    estimator_behavior_lr: float = 0.0
     #: the critic, fitted to the returns (GAE targets, the algo's gamma and lam) of each round's
     #: rollout under the env's reward: the student's, once beta is 0
     critic_learning_rate: float = 1.0e-3
@@ -144,6 +158,9 @@ class ImitationCfg:
                               f"got {self.teacher_roll_gain!r}")
         if int(self.final_actor_steps) != self.final_actor_steps or self.final_actor_steps < 0:
             raise ConfigError(f"{path}.final_actor_steps must be an integer >= 0, got {self.final_actor_steps!r}")
+        if not self.estimator_behavior_lr >= 0.0:
+            raise ConfigError(f"{path}.estimator_behavior_lr must be >= 0 (0: the behaviour loss does not train the "
+                              f"estimator), got {self.estimator_behavior_lr!r}")
         if self.estimator_steps < 0:
             raise ConfigError(f"{path}.estimator_steps must be >= 0, got {self.estimator_steps}")
         if not self.beta or any(not 0.0 <= b <= 1.0 for b in self.beta):

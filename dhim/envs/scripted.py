@@ -65,6 +65,10 @@ LEAN_PER_MPS, LEAN_GAIN, LEAN_MAX, LEAN_FRONT = 0.8, 0.3, 0.6, 1.2
 #: landings of a travelling pronk build up roll over the cycles; a term in the roll angle that
 #: lengthens the low side did not help, one that shortens it does at low speed: roll_gain below)
 PITCH_SHIFT_GAIN, PITCH_SHIFT_MAX, ROLL_KD = 0.1, 0.3, 0.2
+#: the pronks with ``ramp``: the crouch's depth at its k-th step (k = 0 ... crouch_steps - 1) is
+#: RAMP_FROM + (1 - RAMP_FROM) (k + 1) / crouch_steps of the full crouch, so that each crouch step's label
+#: differs from the one before and the policy, which observes its last action, can tell the step
+RAMP_FROM = 0.5
 
 
 def push_for_h_cmd(h_cmd: torch.Tensor) -> torch.Tensor:
@@ -89,7 +93,7 @@ class ScriptedController:
 
     def __init__(self, env, behaviours: list[str], push: float | None = None, stand_s: float = 0.5,
                  rear_scale: float = 1.6, adapt: bool = True, push_until_liftoff: bool = False,
-                 push_hold_steps: int = 0, h_offset: float = 0.0, roll_gain: float = 0.0):
+                 push_hold_steps: int = 0, h_offset: float = 0.0, roll_gain: float = 0.0, ramp: bool = False):
         bad = sorted(set(behaviours) - set(BEHAVIOURS))
         if bad:
             raise ValueError(f"unknown behaviour {bad[0]!r} (known: {', '.join(BEHAVIOURS)})")
@@ -125,6 +129,12 @@ class ScriptedController:
         if not 0.0 <= roll_gain <= ROLL_GAIN_MAX:
             raise ValueError(f"roll_gain must be in [0, {ROLL_GAIN_MAX}], got {roll_gain!r}")
         self.roll_gain = float(roll_gain)
+        #: the pronks' labels change at every step of a cycle but the flight's: the crouch deepens from
+        #: RAMP_FROM of its depth to all of it, and the held extension (push_hold_steps, once airborne)
+        #: shrinks step by step to the nominal pose. The step a label belongs to (the teacher's clock,
+        #: steps since the touchdown) is then readable from the last action, which the policy observes;
+        #: with constant labels it could tell a crouch's 3rd step from its 9th only by counting
+        self.ramp = bool(ramp)
         dev = env.device
         self.kind = torch.tensor([BEHAVIOURS.index(b) for b in behaviours], device=dev)
         self.scale = 1.0 / env.cfg.action_scale
@@ -219,17 +229,24 @@ class ScriptedController:
         extend = p.clamp(min=0.6) * self.extend_unit
         crouch = (p / 0.6).clamp(max=1.0) * self.crouch
         crouching = (k >= 0) & (k < self.crouch_steps)
-        pushing = (k >= self.crouch_steps) & (k < self.crouch_steps + self.extend_steps + self.push_hold_steps)
+        after = self.crouch_steps + self.extend_steps
+        pushing = (k >= self.crouch_steps) & (k < after + self.push_hold_steps)
         if self.push_until_liftoff:
-            after = self.crouch_steps + self.extend_steps
             pushing = pushing | ((k >= after) & (k < after + RETRY_STEPS) & contact.unsqueeze(-1))
+        # ramp: the crouch's depth, the held extension's share once airborne (1: the pose as without)
+        push_scale = torch.ones_like(k, dtype=crouch.dtype)
+        if self.ramp:
+            crouch = crouch * (RAMP_FROM + (1.0 - RAMP_FROM) * ((k + 1).clamp(min=1, max=self.crouch_steps)
+                                                                 / self.crouch_steps))
+            held = ((k - after + 1).clamp(min=0) / (self.push_hold_steps + 1)).clamp(max=1.0)
+            push_scale = torch.where(contact.unsqueeze(-1), push_scale, 1.0 - held)
         #: (N,) whether this step's action is a pronk's push-off (imitation weighs these rare steps up)
         self.pushing_now = pushing.squeeze(-1)
         zero = torch.zeros_like(self.crouch)
-        pronk = torch.where(crouching, crouch, torch.where(pushing, extend, zero))
+        pronk = torch.where(crouching, crouch, torch.where(pushing, push_scale * extend, zero))
         # pronk_fwd: + the lean (shifted front to rear) in the push-off, + the roll damper in stance
-        lean = (self.lean.unsqueeze(-1) * self.lean_split
-                + self.pitch_shift.unsqueeze(-1) * self.front_sign * self.thigh_unit)
+        lean = push_scale * (self.lean.unsqueeze(-1) * self.lean_split
+                             + self.pitch_shift.unsqueeze(-1) * self.front_sign * self.thigh_unit)
         roll = ((ROLL_KD * env.base_ang_vel_b[:, 0] - self.roll_gain * env.roll).unsqueeze(-1)
                 * self.right_sign * self.lengthen)
         travel = (env.vx_cmd > 0).unsqueeze(-1)  # at v_x^cmd <= 0: the in-place pronk
