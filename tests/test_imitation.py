@@ -93,6 +93,29 @@ def test_the_students_actions_are_the_loaded_policys_after_save_and_load(dagger)
     assert pol.iteration == 0  # no PPO iteration yet
 
 
+def test_the_rounds_report_the_sign_of_the_apex_error(dagger):
+    """RoundStats.apex_bias_m is the mean apex - h_cmd of the jumps that landed: a teacher whose push is
+    sized for above h_cmd flies above it, one sized below flies below; |bias| <= the apex error. Each
+    from fresh worlds (a flight of the one before would land in the other's count)."""
+    from dhim.algo.imitation import ScriptedTeacher
+
+    runner, _ = dagger
+    kept = runner.teacher
+    stats = {}
+    try:
+        for off in (0.15, -0.15):
+            with torch.inference_mode():  # the env's buffers were made under it
+                runner.env.reset()
+            runner.teacher = ScriptedTeacher(runner.env, "pronk_fwd", adapt=False, h_offset=off)
+            stats[off] = runner.measure_teacher(200, print_fn=lambda *a, **k: None)
+    finally:
+        runner.teacher = kept
+    for st in stats.values():
+        assert st.jumps_per_20s > 0 and abs(st.apex_bias_m) <= st.apex_err_m + 1e-6, stats
+    assert stats[0.15].apex_bias_m > 0.05 and stats[-0.15].apex_bias_m < -0.05, stats
+    assert all("apex_bias_m" in h for h in runner.history)
+
+
 def test_evaluate_reads_the_imitation_checkpoint(dagger):
     from dhim.eval.evaluate import EvalSpec, evaluate_checkpoint
 
@@ -337,6 +360,7 @@ def test_bad_imitation_keys_fail_naming_them():
                        ("imitation.teacher_push_hold_steps=11", "imitation.teacher_push_hold_steps"),
                        ("imitation.teacher_h_offset=0.5", "imitation.teacher_h_offset"),
                        ("imitation.teacher_roll_gain=-0.5", "imitation.teacher_roll_gain"),
+                       ("imitation.teacher_ramp_from=1.0", "imitation.teacher_ramp_from"),
                        ("imitation.estimator_behavior_lr=-1e-4", "imitation.estimator_behavior_lr")):
         with pytest.raises(ConfigError, match=needle.replace(".", r"\.")):
             split_config(compose([ov], config_name="imitate"))
@@ -374,7 +398,7 @@ def test_the_imitation_defaults_are_the_shipped_checkpoints_recipe():
     ck = load_checkpoint(str(Path(__file__).resolve().parents[1] / "checkpoints" / "lunar_pronk_dual.pt"))
     shipped_keys = {"rounds": 30}  # the command's imitation.* keys
     # keys added after the checkpoint was made: the behaviour it was made with, when it did not have them
-    added_since = {"teacher_ramps": False, "estimator_behavior_lr": 0.0}
+    added_since = {"teacher_ramps": False, "teacher_ramp_from": 0.5, "estimator_behavior_lr": 0.0}
     made = {**added_since, **ck["provenance"]["imitation"]}
     defaults = {**dataclasses.asdict(ImitationCfg()), **shipped_keys}
     differ = {k: (made[k], defaults[k]) for k in defaults if k not in ("save_interval", "teacher_only") and made[k] != defaults[k]}
@@ -395,15 +419,16 @@ def test_the_teachers_label_options_are_one_table_for_the_imitation_and_a_fine_t
     assert set(TEACHER_OPTION_KEYS) <= set(params)
     cfg = ImitationCfg(teacher_push_hold_steps=3, teacher_h_offset=0.1, teacher_roll_gain=0.5)
     assert cfg.teacher_options() == {"push_until_liftoff": True, "push_hold_steps": 3, "h_offset": 0.1, "roll_gain": 0.5,
-                                     "ramp": False}
+                                     "ramp": False, "ramp_from": 0.5}
     # a fine-tune of that imitation labels as it did (its provenance keeps dataclasses.asdict(cfg))
     import dataclasses
     assert teacher_options_of(dataclasses.asdict(cfg)) == cfg.teacher_options()
     # a run not started from an imitation, or a key added after its checkpoint: the behaviour before it
     assert teacher_options_of({}) == {"push_until_liftoff": True, "push_hold_steps": 0, "h_offset": 0.0, "roll_gain": 0.0,
-                                      "ramp": False}
+                                      "ramp": False, "ramp_from": 0.5}
     old = teacher_options_of({"teacher_pushes_until_liftoff": False, "teacher_push_hold_steps": 6})
-    assert old == {"push_until_liftoff": False, "push_hold_steps": 6, "h_offset": 0.0, "roll_gain": 0.0, "ramp": False}
+    assert old == {"push_until_liftoff": False, "push_hold_steps": 6, "h_offset": 0.0, "roll_gain": 0.0, "ramp": False,
+                   "ramp_from": 0.5}
     assert all(type(v) is type(params[k].default) for k, v in old.items())
 
 
@@ -496,10 +521,12 @@ def test_a_ramping_teacher_labels_each_step_of_its_cycle_apart():
         return float((a[0, cols] * pose[cols]).sum() / pose[cols].square().sum())
 
     ramp, const = _standing_teacher(ramp=True, push_hold_steps=3), _standing_teacher()
+    deep = _standing_teacher(ramp=True, push_hold_steps=3, ramp_from=0.8)  # imitation.teacher_ramp_from
     n = ramp.crouch_steps
     for k in range(n):
         full = float((ramp.push[0] / 0.6).clamp(max=1.0))
         assert depth(ramp, k, ramp.crouch) == pytest.approx(full * (RAMP_FROM + (1 - RAMP_FROM) * (k + 1) / n), abs=0.03)
+        assert depth(deep, k, deep.crouch) == pytest.approx(full * (0.8 + 0.2 * (k + 1) / n), abs=0.03)
         assert depth(const, k, const.crouch) == pytest.approx(full, abs=0.03)
     after_push = ramp.crouch_steps + ramp.extend_steps
     extend = ramp.push[0].clamp(min=0.6) * ramp.extend_unit  # thighs left out below: pronk_fwd's lean
@@ -519,13 +546,15 @@ def test_the_teachers_options_and_the_imitation_keys_share_their_bounds():
     just inside each is accepted by both, one just outside refused by both, naming the option."""
     from dhim.algo.imitation_config import ImitationCfg
     from dhim.envs.scripted import ScriptedController
-    from dhim.envs.scripted_limits import H_OFFSET_RANGE_M, RETRY_STEPS, ROLL_GAIN_MAX
+    from dhim.envs.scripted_limits import H_OFFSET_RANGE_M, RAMP_FROM_RANGE, RETRY_STEPS, ROLL_GAIN_MAX
 
     env = _teacher_env(2)
     cases = (("push_hold_steps", "teacher_push_hold_steps", RETRY_STEPS, RETRY_STEPS + 1),
              ("h_offset", "teacher_h_offset", H_OFFSET_RANGE_M[1], H_OFFSET_RANGE_M[1] + 0.01),
              ("h_offset", "teacher_h_offset", H_OFFSET_RANGE_M[0], H_OFFSET_RANGE_M[0] - 0.01),
-             ("roll_gain", "teacher_roll_gain", ROLL_GAIN_MAX, ROLL_GAIN_MAX + 0.01))
+             ("roll_gain", "teacher_roll_gain", ROLL_GAIN_MAX, ROLL_GAIN_MAX + 0.01),
+             ("ramp_from", "teacher_ramp_from", RAMP_FROM_RANGE[1], RAMP_FROM_RANGE[1] + 0.01),
+             ("ramp_from", "teacher_ramp_from", RAMP_FROM_RANGE[0], RAMP_FROM_RANGE[0] - 0.01))
     for kw, key, inside, outside in cases:
         ImitationCfg(**{key: inside}).validate()
         assert getattr(ScriptedController(env, ["pronk_fwd"] * 2, **{kw: inside}), kw) == inside

@@ -375,12 +375,14 @@ class DHDAgger(Distillation):
 class RoundStats:
     """What the executed policy did during a round, from the env's own jump bookkeeping, per 20 s
     of world time (the task's episode): jumps, falls (terminations that are not time-outs), the
-    apex error per jump and the share of landings within the roll/pitch tolerance."""
+    apex error per jump, its sign (the mean apex - h_cmd per jump: a student that copies its teacher's
+    push short flies low) and the share of landings within the roll/pitch tolerance."""
 
     jumps_per_20s: float
     falls_per_20s: float
     apex_err_m: float
     landing_success: float
+    apex_bias_m: float = 0.0
 
 
 class _Tally:
@@ -391,6 +393,7 @@ class _Tally:
         z = lambda: torch.zeros((), device=env.device)  # noqa: E731
         self.ended = {"jumps": z(), "apex_err_sum": z(), "landing_successes": z()}
         self.falls = z()
+        self.apex_bias_sum, self.landed = z(), z()  # over the jumps that landed: sum of apex - h_cmd, count
 
     def total(self) -> dict[str, torch.Tensor]:
         env = self.env
@@ -403,6 +406,12 @@ class _Tally:
         for k in self.ended:
             self.ended[k] = self.ended[k] + (last[k] * d).sum()
         self.falls = self.falls + (dones & ~time_outs.bool()).float().sum()
+
+    def add_landings(self) -> None:
+        """After a step: the signed apex error of the jumps that landed at it."""
+        env = self.env
+        self.apex_bias_sum = self.apex_bias_sum + ((env.apex_h - env.h_cmd) * env.last_jump_ended.float()).sum()
+        self.landed = self.landed + env.last_jump_ended.float().sum()
 
 
 class ImitationRunner:
@@ -453,6 +462,7 @@ class ImitationRunner:
             for _ in range(steps):
                 actions = self.teacher(obs) if teacher_only else alg.act(obs)
                 obs, rewards, dones, extras = env.step(actions)
+                tally.add_landings()
                 if teacher_only:
                     self.teacher.reset(dones)
                 else:
@@ -465,15 +475,16 @@ class ImitationRunner:
         jumps = float(after["jumps"] - before["jumps"])
         return RoundStats(jumps_per_20s=20.0 * jumps / world_s, falls_per_20s=20.0 * float(tally.falls) / world_s,
                           apex_err_m=float(after["apex_err_sum"] - before["apex_err_sum"]) / max(jumps, 1.0),
-                          landing_success=float(after["landing_successes"] - before["landing_successes"]) / max(jumps, 1.0))
+                          landing_success=float(after["landing_successes"] - before["landing_successes"]) / max(jumps, 1.0),
+                          apex_bias_m=float(tally.apex_bias_sum) / max(float(tally.landed), 1.0))
 
     def measure_teacher(self, steps: int, print_fn=print) -> RoundStats:
         """The teacher alone in the collection env for ``steps`` policy steps (one line)."""
         t0 = time.perf_counter()
         st = self._collect(steps, teacher_only=True)
         print_fn(f"teacher {self.icfg.teacher}: {self.env.num_envs} worlds x {steps * self.env.dt:.0f} s | jumps/20s "
-                 f"{st.jumps_per_20s:.1f} | falls/20s {st.falls_per_20s:.2f} | apex err {st.apex_err_m:.3f} m | "
-                 f"landing {100 * st.landing_success:.0f}% | {time.perf_counter() - t0:.0f} s", flush=True)
+                 f"{st.jumps_per_20s:.1f} | falls/20s {st.falls_per_20s:.2f} | apex err {st.apex_err_m:.3f} m "
+                 f"(apex - h_cmd {st.apex_bias_m:+.3f}) | landing {100 * st.landing_success:.0f}% | {time.perf_counter() - t0:.0f} s", flush=True)
         return st
 
     def learn(self, rounds: int | None = None, print_fn=print) -> list[dict]:
@@ -502,8 +513,8 @@ class ImitationRunner:
             print_fn(f"round {r + 1}/{end} | beta {alg.beta:.2f} | samples {int(losses['samples'])} | behavior "
                      f"{losses['behavior']:.4f} (end {losses['behavior_end']:.4f}) | own {losses['own_err']:.3f} (push "
                      f"{losses['own_err_push']:.3f}) | value {losses['value']:.3f}{est} | "
-                     f"jumps/20s {st.jumps_per_20s:.1f} | falls/20s {st.falls_per_20s:.2f} | apex err {st.apex_err_m:.3f} m | landing "
-                     f"{100 * st.landing_success:.0f}% | {t1 - t0:.0f}+{t2 - t1:.0f} s", flush=True)
+                     f"jumps/20s {st.jumps_per_20s:.1f} | falls/20s {st.falls_per_20s:.2f} | apex err {st.apex_err_m:.3f} m "
+                     f"({st.apex_bias_m:+.3f}) | landing {100 * st.landing_success:.0f}% | {t1 - t0:.0f}+{t2 - t1:.0f} s", flush=True)
             if self.log_dir is not None and ((r + 1) % ic.save_interval == 0 or r + 1 == end):
                 self.save(os.path.join(self.log_dir, f"model_{r + 1}.pt"))
         return self.history

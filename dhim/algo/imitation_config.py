@@ -7,7 +7,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from dhim.envs.scripted_limits import H_OFFSET_RANGE_M, PRONKS, RETRY_STEPS, ROLL_GAIN_MAX
+from dhim.envs.scripted_limits import H_OFFSET_RANGE_M, PRONKS, RAMP_FROM, RAMP_FROM_RANGE, RETRY_STEPS, ROLL_GAIN_MAX
 from dhim.utils.config import ConfigError
 
 #: the scripted behaviours a student may imitate (dhim.envs.scripted's pronks)
@@ -23,6 +23,7 @@ TEACHER_OPTION_KEYS: dict[str, tuple[str, bool | int | float]] = {
     "h_offset": ("teacher_h_offset", 0.0),
     "roll_gain": ("teacher_roll_gain", 0.0),
     "ramp": ("teacher_ramps", False),
+    "ramp_from": ("teacher_ramp_from", RAMP_FROM),
 }
 
 
@@ -70,6 +71,9 @@ class ImitationCfg:
     #: airborne. Its clock (steps since the touchdown), which decides its action and which the policy does
     #: not observe, is then readable from the policy's last action (docs/imitation.md)
     teacher_ramps: bool = False
+    #: with teacher_ramps: the crouch's first step's share of its full depth, 0 ... 0.95
+    #: (ScriptedController.ramp_from); nearer 1 a deeper crouch on average, labels closer together
+    teacher_ramp_from: float = RAMP_FROM
     #: the defaults (rounds, steps_per_round, actor_steps, final_actor_steps and the teacher's keys
     #: above) are the recipe of the shipped checkpoint: on this project's 2-core CPU (64 worlds) ~33 min.
     #: More, shorter rounds fit the student's own states better than 12 rounds of 250 steps with 1000
@@ -156,6 +160,10 @@ class ImitationCfg:
         if not 0.0 <= self.teacher_roll_gain <= ROLL_GAIN_MAX:
             raise ConfigError(f"{path}.teacher_roll_gain must be in [0, {ROLL_GAIN_MAX}] (per rad of roll), "
                               f"got {self.teacher_roll_gain!r}")
+        lo, hi = RAMP_FROM_RANGE
+        if not lo <= self.teacher_ramp_from <= hi:
+            raise ConfigError(f"{path}.teacher_ramp_from must be in [{lo}, {hi}] (of the crouch's depth), "
+                              f"got {self.teacher_ramp_from!r}")
         if int(self.final_actor_steps) != self.final_actor_steps or self.final_actor_steps < 0:
             raise ConfigError(f"{path}.final_actor_steps must be an integer >= 0, got {self.final_actor_steps!r}")
         if not self.estimator_behavior_lr >= 0.0:

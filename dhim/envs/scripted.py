@@ -36,7 +36,7 @@ import torch
 
 from dhim.envs.math_utils import heading
 # PRONKS (re-exported): the pronking behaviours; the grid's claim is that the better paid of them beats every other one
-from dhim.envs.scripted_limits import H_OFFSET_RANGE_M, PRONKS, RETRY_STEPS, ROLL_GAIN_MAX  # noqa: F401
+from dhim.envs.scripted_limits import H_OFFSET_RANGE_M, PRONKS, RAMP_FROM, RAMP_FROM_RANGE, RETRY_STEPS, ROLL_GAIN_MAX  # noqa: F401
 
 BEHAVIOURS = ("stand", "shuffle", "bob", "rear", "pronk", "pronk_fwd")
 
@@ -66,9 +66,9 @@ LEAN_PER_MPS, LEAN_GAIN, LEAN_MAX, LEAN_FRONT = 0.8, 0.3, 0.6, 1.2
 #: lengthens the low side did not help, one that shortens it does at low speed: roll_gain below)
 PITCH_SHIFT_GAIN, PITCH_SHIFT_MAX, ROLL_KD = 0.1, 0.3, 0.2
 #: the pronks with ``ramp``: the crouch's depth at its k-th step (k = 0 ... crouch_steps - 1) is
-#: RAMP_FROM + (1 - RAMP_FROM) (k + 1) / crouch_steps of the full crouch, so that each crouch step's label
-#: differs from the one before and the policy, which observes its last action, can tell the step
-RAMP_FROM = 0.5
+#: ramp_from + (1 - ramp_from) (k + 1) / crouch_steps of the full crouch (ramp_from: RAMP_FROM unless given),
+#: so that each crouch step's label differs from the one before and the policy, which observes its last
+#: action, can tell the step (RAMP_FROM, in scripted_limits: the imitation config's default too)
 
 
 def push_for_h_cmd(h_cmd: torch.Tensor) -> torch.Tensor:
@@ -93,7 +93,8 @@ class ScriptedController:
 
     def __init__(self, env, behaviours: list[str], push: float | None = None, stand_s: float = 0.5,
                  rear_scale: float = 1.6, adapt: bool = True, push_until_liftoff: bool = False,
-                 push_hold_steps: int = 0, h_offset: float = 0.0, roll_gain: float = 0.0, ramp: bool = False):
+                 push_hold_steps: int = 0, h_offset: float = 0.0, roll_gain: float = 0.0, ramp: bool = False,
+                 ramp_from: float = RAMP_FROM):
         bad = sorted(set(behaviours) - set(BEHAVIOURS))
         if bad:
             raise ValueError(f"unknown behaviour {bad[0]!r} (known: {', '.join(BEHAVIOURS)})")
@@ -135,6 +136,12 @@ class ScriptedController:
         #: steps since the touchdown) is then readable from the last action, which the policy observes;
         #: with constant labels it could tell a crouch's 3rd step from its 9th only by counting
         self.ramp = bool(ramp)
+        #: with ramp: the crouch's first step's share of its full depth (RAMP_FROM_RANGE). Nearer 1 the crouch
+        #: is deeper on average (the ramping teacher's apex is lower than the constant one's, a shallower
+        #: stroke), and the steps' labels are closer together
+        if not RAMP_FROM_RANGE[0] <= ramp_from <= RAMP_FROM_RANGE[1]:
+            raise ValueError(f"ramp_from must be in [{RAMP_FROM_RANGE[0]}, {RAMP_FROM_RANGE[1]}], got {ramp_from!r}")
+        self.ramp_from = float(ramp_from)
         dev = env.device
         self.kind = torch.tensor([BEHAVIOURS.index(b) for b in behaviours], device=dev)
         self.scale = 1.0 / env.cfg.action_scale
@@ -236,7 +243,7 @@ class ScriptedController:
         # ramp: the crouch's depth, the held extension's share once airborne (1: the pose as without)
         push_scale = torch.ones_like(k, dtype=crouch.dtype)
         if self.ramp:
-            crouch = crouch * (RAMP_FROM + (1.0 - RAMP_FROM) * ((k + 1).clamp(min=1, max=self.crouch_steps)
+            crouch = crouch * (self.ramp_from + (1.0 - self.ramp_from) * ((k + 1).clamp(min=1, max=self.crouch_steps)
                                                                  / self.crouch_steps))
             held = ((k - after + 1).clamp(min=0) / (self.push_hold_steps + 1)).clamp(max=1.0)
             push_scale = torch.where(contact.unsqueeze(-1), push_scale, 1.0 - held)
