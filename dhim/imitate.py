@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import platform
 import time
 from pathlib import Path
 
@@ -15,6 +14,7 @@ from omegaconf import DictConfig, OmegaConf
 from dhim.algo.imitation_config import ImitationCfg
 from dhim.config import GPU_DEFAULT_NUM_ENVS, build_env_cfg, build_runner_cfg, sim2real_preset, terrain_preset
 from dhim.utils.config import ConfigError, from_dict
+from dhim.utils.profile import machine_name
 
 #: dhim-imitate's default number of worlds on the CPU (num_envs=auto)
 CPU_IMITATION_NUM_ENVS = 64
@@ -42,13 +42,6 @@ def imitation_num_envs(num_envs, device: str, icfg: ImitationCfg) -> int:
                           f"(num_envs=auto: {CPU_IMITATION_NUM_ENVS} on the CPU, "
                           f"max_samples / ({GPU_MIN_ROUNDS_KEPT} x steps_per_round) on a GPU)")
     return n
-
-
-def machine_name(device: str) -> str:
-    """The card or the CPU a run is on, for its provenance."""
-    if str(device).startswith("cuda"):
-        return torch.cuda.get_device_name(torch.device(device))
-    return f"cpu: {platform.processor() or platform.machine()}, {os.cpu_count()} cores"
 
 
 def split_config(cfg: DictConfig) -> tuple[DictConfig, ImitationCfg]:

@@ -25,6 +25,7 @@ from dhim.checkpoint import (  # noqa: F401  (re-exported: dhim.train.load_check
 from dhim.algo.actor import action_std, set_action_std
 from dhim.config import BC_KEYS, build_env_cfg, build_runner_cfg, resolve_device_and_envs, reward_preset
 from dhim.utils.config import ConfigError, to_dict
+from dhim.utils.profile import machine_name
 
 
 def _sync(device: str) -> None:
@@ -496,6 +497,10 @@ def train(cfg: DictConfig, run_dir: str, overrides: list[str] | None = None) -> 
                                                else " throughout") + f"; its labels: {labels}", flush=True)
             if ckpt is None:
                 runner.provenance["bc"] = {k: cfg.get(k) for k in BC_KEYS}
+        # the machines it ran on, in order (a resume elsewhere appends): its numbers are the card's
+        here, runs_on = machine_name(runner.device), runner.provenance.setdefault("machines", [])
+        if not runs_on or runs_on[-1] != here:
+            runs_on.append(here)
         todo = int(cfg.max_iterations) - runner.current_learning_iteration
         if todo > 0:
             runner.learn(todo, init_at_random_ep_len=ckpt is None)

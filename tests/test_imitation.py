@@ -128,6 +128,7 @@ def test_evaluate_reads_the_imitation_checkpoint(dagger):
 def test_init_fine_tunes_it_as_a_new_run_with_the_policy_held_for_k_iterations(dagger, tmp_path):
     from dhim.checkpoint import find_checkpoint, load_checkpoint
     from dhim.train import train
+    from dhim.utils.profile import machine_name
 
     _, run = dagger
     src = load_checkpoint(find_checkpoint(str(run)))
@@ -147,6 +148,7 @@ def test_init_fine_tunes_it_as_a_new_run_with_the_policy_held_for_k_iterations(d
     assert any(not torch.equal(critic[k], v) for k, v in src["critic_state_dict"].items() if k.startswith("mlp."))
     prov = ck["provenance"]
     assert prov["method"] == "ppo" and prov["init_provenance"]["method"] == "imitation" and prov["init_std"] == 0.3
+    assert prov["machines"] == [machine_name("cpu")] and prov["machines"][0].startswith("cpu: ")
     with pytest.raises(ConfigError, match="init= starts a new run"):
         train(compose([f"resume={out}", f"init={run}"]), str(tmp_path / "h2"), [f"resume={out}", f"init={run}"])
 

@@ -16,10 +16,19 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import os
+import platform
 import time
 from collections import defaultdict
 
 import torch
+
+
+def machine_name(device: str) -> str:
+    """The card or the CPU a run is on, for its provenance."""
+    if str(device).startswith("cuda"):
+        return torch.cuda.get_device_name(torch.device(device))
+    return f"cpu: {platform.processor() or platform.machine()}, {os.cpu_count()} cores"
 
 
 class _NullTimer:
