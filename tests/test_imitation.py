@@ -363,6 +363,7 @@ def test_bad_imitation_keys_fail_naming_them():
                        ("imitation.teacher_h_offset=0.5", "imitation.teacher_h_offset"),
                        ("imitation.teacher_roll_gain=-0.5", "imitation.teacher_roll_gain"),
                        ("imitation.teacher_ramp_from=1.0", "imitation.teacher_ramp_from"),
+                       ("imitation.teacher_h_offset_per_mps=0.6", "imitation.teacher_h_offset_per_mps"),
                        ("imitation.estimator_behavior_lr=-1e-4", "imitation.estimator_behavior_lr")):
         with pytest.raises(ConfigError, match=needle.replace(".", r"\.")):
             split_config(compose([ov], config_name="imitate"))
@@ -400,7 +401,8 @@ def test_the_imitation_defaults_are_the_shipped_checkpoints_recipe():
     ck = load_checkpoint(str(Path(__file__).resolve().parents[1] / "checkpoints" / "lunar_pronk_dual.pt"))
     shipped_keys = {"rounds": 30}  # the command's imitation.* keys
     # keys added after the checkpoint was made: the behaviour it was made with, when it did not have them
-    added_since = {"teacher_ramps": False, "teacher_ramp_from": 0.5, "estimator_behavior_lr": 0.0}
+    added_since = {"teacher_ramps": False, "teacher_ramp_from": 0.5, "estimator_behavior_lr": 0.0,
+                   "teacher_h_offset_per_mps": 0.0}
     made = {**added_since, **ck["provenance"]["imitation"]}
     defaults = {**dataclasses.asdict(ImitationCfg()), **shipped_keys}
     differ = {k: (made[k], defaults[k]) for k in defaults if k not in ("save_interval", "teacher_only") and made[k] != defaults[k]}
@@ -421,16 +423,16 @@ def test_the_teachers_label_options_are_one_table_for_the_imitation_and_a_fine_t
     assert set(TEACHER_OPTION_KEYS) <= set(params)
     cfg = ImitationCfg(teacher_push_hold_steps=3, teacher_h_offset=0.1, teacher_roll_gain=0.5)
     assert cfg.teacher_options() == {"push_until_liftoff": True, "push_hold_steps": 3, "h_offset": 0.1, "roll_gain": 0.5,
-                                     "ramp": False, "ramp_from": 0.5}
+                                     "ramp": False, "ramp_from": 0.5, "h_offset_per_mps": 0.0}
     # a fine-tune of that imitation labels as it did (its provenance keeps dataclasses.asdict(cfg))
     import dataclasses
     assert teacher_options_of(dataclasses.asdict(cfg)) == cfg.teacher_options()
     # a run not started from an imitation, or a key added after its checkpoint: the behaviour before it
     assert teacher_options_of({}) == {"push_until_liftoff": True, "push_hold_steps": 0, "h_offset": 0.0, "roll_gain": 0.0,
-                                      "ramp": False, "ramp_from": 0.5}
+                                      "ramp": False, "ramp_from": 0.5, "h_offset_per_mps": 0.0}
     old = teacher_options_of({"teacher_pushes_until_liftoff": False, "teacher_push_hold_steps": 6})
     assert old == {"push_until_liftoff": False, "push_hold_steps": 6, "h_offset": 0.0, "roll_gain": 0.0, "ramp": False,
-                   "ramp_from": 0.5}
+                   "ramp_from": 0.5, "h_offset_per_mps": 0.0}
     assert all(type(v) is type(params[k].default) for k, v in old.items())
 
 
@@ -548,7 +550,7 @@ def test_the_teachers_options_and_the_imitation_keys_share_their_bounds():
     just inside each is accepted by both, one just outside refused by both, naming the option."""
     from dhim.algo.imitation_config import ImitationCfg
     from dhim.envs.scripted import ScriptedController
-    from dhim.envs.scripted_limits import H_OFFSET_RANGE_M, RAMP_FROM_RANGE, RETRY_STEPS, ROLL_GAIN_MAX
+    from dhim.envs.scripted_limits import H_OFFSET_PER_MPS_RANGE, H_OFFSET_RANGE_M, RAMP_FROM_RANGE, RETRY_STEPS, ROLL_GAIN_MAX
 
     env = _teacher_env(2)
     cases = (("push_hold_steps", "teacher_push_hold_steps", RETRY_STEPS, RETRY_STEPS + 1),
@@ -556,7 +558,9 @@ def test_the_teachers_options_and_the_imitation_keys_share_their_bounds():
              ("h_offset", "teacher_h_offset", H_OFFSET_RANGE_M[0], H_OFFSET_RANGE_M[0] - 0.01),
              ("roll_gain", "teacher_roll_gain", ROLL_GAIN_MAX, ROLL_GAIN_MAX + 0.01),
              ("ramp_from", "teacher_ramp_from", RAMP_FROM_RANGE[1], RAMP_FROM_RANGE[1] + 0.01),
-             ("ramp_from", "teacher_ramp_from", RAMP_FROM_RANGE[0], RAMP_FROM_RANGE[0] - 0.01))
+             ("ramp_from", "teacher_ramp_from", RAMP_FROM_RANGE[0], RAMP_FROM_RANGE[0] - 0.01),
+             ("h_offset_per_mps", "teacher_h_offset_per_mps", H_OFFSET_PER_MPS_RANGE[1], H_OFFSET_PER_MPS_RANGE[1] + 0.01),
+             ("h_offset_per_mps", "teacher_h_offset_per_mps", H_OFFSET_PER_MPS_RANGE[0], H_OFFSET_PER_MPS_RANGE[0] - 0.01))
     for kw, key, inside, outside in cases:
         ImitationCfg(**{key: inside}).validate()
         assert getattr(ScriptedController(env, ["pronk_fwd"] * 2, **{kw: inside}), kw) == inside
@@ -584,6 +588,27 @@ def test_a_teacher_with_a_height_offset_pushes_harder_and_flies_higher():
             top = torch.maximum(top, env.base_pos[:, 2])
         apex[off] = top
     assert (apex[0.15] > apex[0.0] + 0.05).all(), apex
+
+
+def test_a_teacher_with_a_per_speed_offset_sizes_its_push_for_the_commanded_speed():
+    """h_offset_per_mps: the push-off is sized for h_cmd + h_offset + h_offset_per_mps * |v_x^cmd| (at a
+    reset), and, adapting, a landing at that apex leaves the push as it was while one at h_cmd raises it."""
+    from dhim.envs.scripted import push_for_h_cmd
+
+    ctrl = _standing_teacher(h_offset=0.02, h_offset_per_mps=0.25)
+    env = ctrl.env
+    env.h_cmd[:] = 0.5
+    env.vx_cmd[:] = torch.tensor([0.0, -0.6])  # the offset follows the speed, either way
+    ctrl.reset(torch.ones(2, dtype=torch.bool))
+    target = torch.tensor([0.52, 0.52 + 0.25 * 0.6])
+    assert torch.allclose(ctrl.push, push_for_h_cmd(target))
+    assert ctrl.push[1] > ctrl.push[0] + 0.05
+    before = ctrl.push.clone()
+    env.jump_state.apex[:] = torch.tensor([0.52, 0.5])  # world 0 landed at its target, world 1 at h_cmd (too low for it)
+    env.last_jump_ended = torch.ones(2, dtype=torch.bool)
+    ctrl()
+    assert ctrl.push[0] == pytest.approx(float(before[0]), abs=1e-6)
+    assert ctrl.push[1] > before[1] + 1e-3
 
 
 def test_a_teacher_with_a_roll_gain_shortens_the_legs_of_the_side_that_is_down():

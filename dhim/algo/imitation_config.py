@@ -7,7 +7,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from dhim.envs.scripted_limits import H_OFFSET_RANGE_M, PRONKS, RAMP_FROM, RAMP_FROM_RANGE, RETRY_STEPS, ROLL_GAIN_MAX
+from dhim.envs.scripted_limits import (H_OFFSET_PER_MPS_RANGE, H_OFFSET_RANGE_M, PRONKS, RAMP_FROM, RAMP_FROM_RANGE,
+                                         RETRY_STEPS, ROLL_GAIN_MAX)
 from dhim.utils.config import ConfigError
 
 #: the scripted behaviours a student may imitate (dhim.envs.scripted's pronks)
@@ -24,6 +25,7 @@ TEACHER_OPTION_KEYS: dict[str, tuple[str, bool | int | float]] = {
     "roll_gain": ("teacher_roll_gain", 0.0),
     "ramp": ("teacher_ramps", False),
     "ramp_from": ("teacher_ramp_from", RAMP_FROM),
+    "h_offset_per_mps": ("teacher_h_offset_per_mps", 0.0),
 }
 
 
@@ -62,6 +64,9 @@ class ImitationCfg:
     #: its labels and its executed steps; the student still sees h_cmd. The student's push is a short
     #: copy of its labels (apex ~0.11 m below h_cmd, docs/imitation.md): a harder push in the labels
     teacher_h_offset: float = 0.07
+    #: ... and this more per m/s of |v_x^cmd| (ScriptedController.h_offset_per_mps): the same push flies
+    #: lower travelling (the ramping teacher alone: ~0.1 m lower at 0.7 m/s than at 0.3)
+    teacher_h_offset_per_mps: float = 0.0
     #: in stance, travelling, the legs of the teacher's side that is down (by the trunk's roll) shorten
     #: by this per rad of roll, the other side's lengthen (ScriptedController.roll_gain, 0 ... 2): on the
     #: plane at v_x^cmd 0.2 the teacher's falls were roll tilts, 0.39 per 20 s without, 0.03 at 0.5
@@ -157,6 +162,10 @@ class ImitationCfg:
         if not lo <= self.teacher_h_offset <= hi:
             raise ConfigError(f"{path}.teacher_h_offset must be in [{lo}, {hi}] m (the push-off's range), "
                               f"got {self.teacher_h_offset!r}")
+        lo, hi = H_OFFSET_PER_MPS_RANGE
+        if not lo <= self.teacher_h_offset_per_mps <= hi:
+            raise ConfigError(f"{path}.teacher_h_offset_per_mps must be in [{lo}, {hi}] m per m/s of |v_x^cmd|, "
+                              f"got {self.teacher_h_offset_per_mps!r}")
         if not 0.0 <= self.teacher_roll_gain <= ROLL_GAIN_MAX:
             raise ConfigError(f"{path}.teacher_roll_gain must be in [0, {ROLL_GAIN_MAX}] (per rad of roll), "
                               f"got {self.teacher_roll_gain!r}")

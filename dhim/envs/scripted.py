@@ -36,7 +36,8 @@ import torch
 
 from dhim.envs.math_utils import heading
 # PRONKS (re-exported): the pronking behaviours; the grid's claim is that the better paid of them beats every other one
-from dhim.envs.scripted_limits import H_OFFSET_RANGE_M, PRONKS, RAMP_FROM, RAMP_FROM_RANGE, RETRY_STEPS, ROLL_GAIN_MAX  # noqa: F401
+from dhim.envs.scripted_limits import (  # noqa: F401
+    H_OFFSET_PER_MPS_RANGE, H_OFFSET_RANGE_M, PRONKS, RAMP_FROM, RAMP_FROM_RANGE, RETRY_STEPS, ROLL_GAIN_MAX)
 
 BEHAVIOURS = ("stand", "shuffle", "bob", "rear", "pronk", "pronk_fwd")
 
@@ -94,7 +95,7 @@ class ScriptedController:
     def __init__(self, env, behaviours: list[str], push: float | None = None, stand_s: float = 0.5,
                  rear_scale: float = 1.6, adapt: bool = True, push_until_liftoff: bool = False,
                  push_hold_steps: int = 0, h_offset: float = 0.0, roll_gain: float = 0.0, ramp: bool = False,
-                 ramp_from: float = RAMP_FROM):
+                 ramp_from: float = RAMP_FROM, h_offset_per_mps: float = 0.0):
         bad = sorted(set(behaviours) - set(BEHAVIOURS))
         if bad:
             raise ValueError(f"unknown behaviour {bad[0]!r} (known: {', '.join(BEHAVIOURS)})")
@@ -121,6 +122,12 @@ class ScriptedController:
         if not H_OFFSET_RANGE_M[0] <= h_offset <= H_OFFSET_RANGE_M[1]:
             raise ValueError(f"h_offset must be in [{H_OFFSET_RANGE_M[0]}, {H_OFFSET_RANGE_M[1]}] m, got {h_offset!r}")
         self.h_offset = float(h_offset)
+        #: ... + h_offset_per_mps * |v_x^cmd| [m per m/s]: travelling, the same push flies lower (the teacher
+        #: alone, ramp from 0.9: apex - h_cmd +0.04 / -0.01 / -0.07 m at 0.3 / 0.5 / 0.7 m/s, docs/imitation.md)
+        lo, hi = H_OFFSET_PER_MPS_RANGE
+        if not lo <= h_offset_per_mps <= hi:
+            raise ValueError(f"h_offset_per_mps must be in [{lo}, {hi}] m per m/s, got {h_offset_per_mps!r}")
+        self.h_offset_per_mps = float(h_offset_per_mps)
         #: pronk_fwd, travelling, in stance (crouch and push-off): the legs of the side that is down (by
         #: the trunk's roll) shorten by roll_gain per rad of roll (along crouch - extend), the other side's
         #: lengthen as much, on top of the roll damper. 0: the damper alone. Measured on the plane (teacher
@@ -187,8 +194,14 @@ class ScriptedController:
 
     def _push_guess(self) -> torch.Tensor:
         """(N,) the push-off strength each world starts an episode from: the calibrated guess for its
-        h_cmd + h_offset."""
-        return push_for_h_cmd(self.env.h_cmd + self.h_offset)
+        apex target (_apex_target)."""
+        return push_for_h_cmd(self._apex_target())
+
+    def _apex_target(self) -> torch.Tensor:
+        """(N,) the apex each world's push-off is sized (and, adapting, corrected) for: h_cmd + h_offset +
+        h_offset_per_mps * |v_x^cmd|."""
+        env = self.env
+        return env.h_cmd + self.h_offset + self.h_offset_per_mps * env.vx_cmd.abs()
 
     def reset(self, mask: torch.Tensor) -> None:
         self.t = torch.where(mask, torch.zeros_like(self.t), self.t)
@@ -206,7 +219,7 @@ class ScriptedController:
     def __call__(self) -> torch.Tensor:
         env, n = self.env, self.env.num_envs
         if self.follow_h_cmd and self.adapt:  # a jump landed at the last step: correct the push-off by its apex error
-            err = env.h_cmd + self.h_offset - env.apex_h
+            err = self._apex_target() - env.apex_h
             self.push = torch.where(env.last_jump_ended, (self.push + PUSH_GAIN * err).clamp(0.3, 1.3), self.push)
         # pronk_fwd: a jump landed at the last step: the mean forward speed since the landing before
         # corrects the lean, the touchdown pitch shifts it between front and rear

@@ -14,6 +14,8 @@ RETRY_STEPS = 10
 ROLL_GAIN_MAX = 2.0
 #: h_offset's range [m]: the push-off is sized for an apex of h_cmd + h_offset
 H_OFFSET_RANGE_M = (-0.2, 0.3)
+#: h_offset_per_mps's range [m per m/s of |v_x^cmd|]: the push-off's apex target rises with the commanded speed
+H_OFFSET_PER_MPS_RANGE = (-0.3, 0.5)
 #: ramp_from's default: the ramping crouch starts at half its depth
 RAMP_FROM = 0.5
 #: ramp_from's range: the ramping crouch's first step's share of its full depth (1: no ramp in the crouch)
