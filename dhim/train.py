@@ -324,12 +324,14 @@ class DhimRunner(OnPolicyRunner):
 
     def bc_labels(self) -> dict:
         """The scripted teacher's label options for a behaviour-cloning term: those of the imitation this
-        run started from (``init=``; kept in the provenance, so a resume gets them too), so that PPO is
+        run started from (``init=``, directly or through fine-tunes of it; kept in the provenance, so a
+        resume gets them too), so that PPO is
         held to the labels its actor was fit on; for a run not started from an imitation, the push-off
         labelled until the lift-off, no hold, no height offset, no roll gain. Never the per-landing corrections."""
-        from dhim.algo.imitation_config import teacher_options_of
+        from dhim.algo.imitation_config import imitation_keys_of, teacher_options_of
 
-        return teacher_options_of((self.provenance.get("init_provenance") or {}).get("imitation") or {})
+        # the imitation down the init= chain: a fine-tune of a fine-tune (the shipped checkpoint is one) too
+        return teacher_options_of(imitation_keys_of(self.provenance.get("init_provenance")))
 
     def use_bc_teacher(self, teacher: str, coef: float, iterations: int = 0, push_weight: float = 4.0,
                        start: int = 0) -> None:

@@ -36,6 +36,18 @@ def teacher_options_of(imitation: Mapping) -> dict:
     return {kw: type(missing)(imitation.get(key, missing)) for kw, (key, missing) in TEACHER_OPTION_KEYS.items()}
 
 
+def imitation_keys_of(provenance: Mapping | None) -> dict:
+    """The imitation keys of the imitation a checkpoint descends from: its provenance's ``imitation``, or,
+    for a PPO run started from one (``init=``, perhaps a fine-tune of a fine-tune), its ``init_provenance``'s,
+    followed down the chain; {} where the chain holds no imitation (PPO from scratch)."""
+    seen = 0
+    while provenance and seen < 100:  # (a chain of fine-tunes; the bound guards a malformed, cyclic dict)
+        if provenance.get("imitation") is not None:
+            return dict(provenance["imitation"])
+        provenance, seen = provenance.get("init_provenance"), seen + 1
+    return {}
+
+
 @dataclass
 class ImitationCfg:
     """DAgger from a scripted teacher into the actor, estimator, normalizers and critic that PPO
