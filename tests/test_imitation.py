@@ -387,10 +387,13 @@ def test_the_collections_worlds_fit_the_aggregate():
     assert imitation_num_envs(4096, "cuda", ImitationCfg(teacher_only=True)) == 4096  # nothing is aggregated
 
 
-def test_the_imitation_defaults_are_the_shipped_checkpoints_recipe():
-    """`python scripts/imitate.py device=cuda imitation.rounds=30` runs the imitation that made
-    checkpoints/lunar_pronk_dual.pt (checkpoints/README.md): every imitation key its provenance records is the
-    default but the rounds (and where to write and how often), and its worlds are num_envs=auto's on a GPU."""
+def test_the_shipped_checkpoint_is_the_documented_imitation_and_fine_tune():
+    """checkpoints/lunar_pronk_dual.pt is what checkpoints/README.md says made it: the imitation
+    `python scripts/imitate.py device=cuda imitation.rounds=30 imitation.teacher_ramps=true
+    "imitation.vx_range_mps=[0.0,0.7]" imitation.teacher_ramp_from=0.9` (every other imitation key its
+    provenance records is the default, its worlds num_envs=auto's on a GPU), then `train.py init=<it>
+    init_freeze_actor=20 init_hold_inputs=true bc_coef=10 algo.algorithm.learning_rate=1e-5
+    algo.algorithm.schedule=fixed algo.algorithm.entropy_coef=0.0 num_envs=4096`, 100 iterations, on a card."""
     import dataclasses
     from pathlib import Path
 
@@ -399,16 +402,29 @@ def test_the_imitation_defaults_are_the_shipped_checkpoints_recipe():
     from dhim.imitate import imitation_num_envs
 
     ck = load_checkpoint(str(Path(__file__).resolve().parents[1] / "checkpoints" / "lunar_pronk_dual.pt"))
-    shipped_keys = {"rounds": 30}  # the command's imitation.* keys
+    prov = ck["provenance"]
+    # the fine-tune
+    assert prov["method"] == "ppo" and prov["init_iteration"] == 0 and int(ck["iter"]) == 100
+    assert (prov["init_freeze_actor"], prov["init_hold_inputs"], prov["init_std"]) == (20, True, None)
+    assert prov["bc"] == {"bc_coef": 10, "bc_iterations": 0, "bc_teacher": "pronk_fwd", "bc_push_weight": 4.0}
+    algo = ck["config"]["algo"]["algorithm"]
+    assert (algo["learning_rate"], algo["schedule"], algo["entropy_coef"]) == (1e-5, "fixed", 0.0)
+    assert ck["config"]["num_envs"] == 4096
+    # the imitation it started from
+    imit = prov["init_provenance"]
+    assert imit["method"] == "imitation" and imit["machine"].startswith("NVIDIA")  # device=cuda
+    shipped_keys = {"rounds": 30, "teacher_ramps": True, "teacher_ramp_from": 0.9, "vx_range_mps": [0.0, 0.7]}
     # keys added after the checkpoint was made: the behaviour it was made with, when it did not have them
-    added_since = {"teacher_ramps": False, "teacher_ramp_from": 0.5, "estimator_behavior_lr": 0.0,
-                   "teacher_h_offset_per_mps": 0.0}
-    made = {**added_since, **ck["provenance"]["imitation"]}
+    added_since = {"teacher_h_offset_per_mps": 0.0}
+    made = {**added_since, **imit["imitation"]}
     defaults = {**dataclasses.asdict(ImitationCfg()), **shipped_keys}
     differ = {k: (made[k], defaults[k]) for k in defaults if k not in ("save_interval", "teacher_only") and made[k] != defaults[k]}
     assert not differ, f"the shipped checkpoint's imitation keys (made, default) that differ: {differ}"
-    assert ck["provenance"]["num_envs"] == imitation_num_envs("auto", "cuda", ImitationCfg(**shipped_keys)) == 500
-    assert ck["provenance"]["machine"].startswith("NVIDIA")  # device=cuda
+    assert imit["num_envs"] == imitation_num_envs("auto", "cuda", ImitationCfg(**shipped_keys)) == 500
+    # a fine-tune of it (train.py init=checkpoints/lunar_pronk_dual.pt bc_coef=...) is held to those labels
+    from dhim.algo.imitation_config import imitation_keys_of, teacher_options_of
+    labels = teacher_options_of(imitation_keys_of(prov))
+    assert (labels["ramp"], labels["ramp_from"], labels["h_offset"], labels["push_hold_steps"]) == (True, 0.9, 0.07, 6)
 
 
 def test_the_teachers_label_options_are_one_table_for_the_imitation_and_a_fine_tunes_labels():
@@ -434,6 +450,14 @@ def test_the_teachers_label_options_are_one_table_for_the_imitation_and_a_fine_t
     assert old == {"push_until_liftoff": False, "push_hold_steps": 6, "h_offset": 0.0, "roll_gain": 0.0, "ramp": False,
                    "ramp_from": 0.5, "h_offset_per_mps": 0.0}
     assert all(type(v) is type(params[k].default) for k, v in old.items())
+    # a fine-tune's labels come from the imitation down its init= chain (a fine-tune of a fine-tune too)
+    from dhim.algo.imitation_config import imitation_keys_of
+    keys = dataclasses.asdict(cfg)
+    imitation = {"method": "imitation", "imitation": keys}
+    ft = {"method": "ppo", "init_provenance": imitation}
+    assert imitation_keys_of(imitation) == imitation_keys_of(ft) == keys
+    assert imitation_keys_of({"method": "ppo", "init_provenance": ft}) == keys
+    assert imitation_keys_of({"method": "ppo"}) == imitation_keys_of(None) == {}
 
 
 # ------------------------------------------------------------------ the teacher
