@@ -415,7 +415,7 @@ def test_the_shipped_checkpoint_is_the_documented_imitation_and_fine_tune():
     assert imit["method"] == "imitation" and imit["machine"].startswith("NVIDIA")  # device=cuda
     shipped_keys = {"rounds": 30, "teacher_ramps": True, "teacher_ramp_from": 0.9, "vx_range_mps": [0.0, 0.7]}
     # keys added after the checkpoint was made: the behaviour it was made with, when it did not have them
-    added_since = {"teacher_h_offset_per_mps": 0.0}
+    added_since = {"teacher_h_offset_per_mps": 0.0, "teacher_flight_level_gain": 0.0}
     made = {**added_since, **imit["imitation"]}
     defaults = {**dataclasses.asdict(ImitationCfg()), **shipped_keys}
     differ = {k: (made[k], defaults[k]) for k in defaults if k not in ("save_interval", "teacher_only") and made[k] != defaults[k]}
@@ -439,16 +439,16 @@ def test_the_teachers_label_options_are_one_table_for_the_imitation_and_a_fine_t
     assert set(TEACHER_OPTION_KEYS) <= set(params)
     cfg = ImitationCfg(teacher_push_hold_steps=3, teacher_h_offset=0.1, teacher_roll_gain=0.5)
     assert cfg.teacher_options() == {"push_until_liftoff": True, "push_hold_steps": 3, "h_offset": 0.1, "roll_gain": 0.5,
-                                     "ramp": False, "ramp_from": 0.5, "h_offset_per_mps": 0.0}
+                                     "ramp": False, "ramp_from": 0.5, "h_offset_per_mps": 0.0, "flight_level_gain": 0.0}
     # a fine-tune of that imitation labels as it did (its provenance keeps dataclasses.asdict(cfg))
     import dataclasses
     assert teacher_options_of(dataclasses.asdict(cfg)) == cfg.teacher_options()
     # a run not started from an imitation, or a key added after its checkpoint: the behaviour before it
     assert teacher_options_of({}) == {"push_until_liftoff": True, "push_hold_steps": 0, "h_offset": 0.0, "roll_gain": 0.0,
-                                      "ramp": False, "ramp_from": 0.5, "h_offset_per_mps": 0.0}
+                                      "ramp": False, "ramp_from": 0.5, "h_offset_per_mps": 0.0, "flight_level_gain": 0.0}
     old = teacher_options_of({"teacher_pushes_until_liftoff": False, "teacher_push_hold_steps": 6})
     assert old == {"push_until_liftoff": False, "push_hold_steps": 6, "h_offset": 0.0, "roll_gain": 0.0, "ramp": False,
-                   "ramp_from": 0.5, "h_offset_per_mps": 0.0}
+                   "ramp_from": 0.5, "h_offset_per_mps": 0.0, "flight_level_gain": 0.0}
     assert all(type(v) is type(params[k].default) for k, v in old.items())
     # a fine-tune's labels come from the imitation down its init= chain (a fine-tune of a fine-tune too)
     from dhim.algo.imitation_config import imitation_keys_of
@@ -574,7 +574,8 @@ def test_the_teachers_options_and_the_imitation_keys_share_their_bounds():
     just inside each is accepted by both, one just outside refused by both, naming the option."""
     from dhim.algo.imitation_config import ImitationCfg
     from dhim.envs.scripted import ScriptedController
-    from dhim.envs.scripted_limits import H_OFFSET_PER_MPS_RANGE, H_OFFSET_RANGE_M, RAMP_FROM_RANGE, RETRY_STEPS, ROLL_GAIN_MAX
+    from dhim.envs.scripted_limits import (FLIGHT_LEVEL_GAIN_MAX, H_OFFSET_PER_MPS_RANGE, H_OFFSET_RANGE_M, RAMP_FROM_RANGE,
+                                           RETRY_STEPS, ROLL_GAIN_MAX)
 
     env = _teacher_env(2)
     cases = (("push_hold_steps", "teacher_push_hold_steps", RETRY_STEPS, RETRY_STEPS + 1),
@@ -584,7 +585,9 @@ def test_the_teachers_options_and_the_imitation_keys_share_their_bounds():
              ("ramp_from", "teacher_ramp_from", RAMP_FROM_RANGE[1], RAMP_FROM_RANGE[1] + 0.01),
              ("ramp_from", "teacher_ramp_from", RAMP_FROM_RANGE[0], RAMP_FROM_RANGE[0] - 0.01),
              ("h_offset_per_mps", "teacher_h_offset_per_mps", H_OFFSET_PER_MPS_RANGE[1], H_OFFSET_PER_MPS_RANGE[1] + 0.01),
-             ("h_offset_per_mps", "teacher_h_offset_per_mps", H_OFFSET_PER_MPS_RANGE[0], H_OFFSET_PER_MPS_RANGE[0] - 0.01))
+             ("h_offset_per_mps", "teacher_h_offset_per_mps", H_OFFSET_PER_MPS_RANGE[0], H_OFFSET_PER_MPS_RANGE[0] - 0.01),
+             ("flight_level_gain", "teacher_flight_level_gain", FLIGHT_LEVEL_GAIN_MAX, FLIGHT_LEVEL_GAIN_MAX + 0.01),
+             ("flight_level_gain", "teacher_flight_level_gain", 0.0, -0.01))
     for kw, key, inside, outside in cases:
         ImitationCfg(**{key: inside}).validate()
         assert getattr(ScriptedController(env, ["pronk_fwd"] * 2, **{kw: inside}), kw) == inside
@@ -655,6 +658,40 @@ def test_a_teacher_with_a_roll_gain_shortens_the_legs_of_the_side_that_is_down()
     assert d[1].abs().max() < 1e-6  # not in stance: no change
     with pytest.raises(ValueError, match="roll_gain"):
         _standing_teacher(roll_gain=-0.1)
+
+
+def test_a_teacher_with_a_flight_level_gain_meets_the_ground_as_under_a_level_trunk():
+    """flight_level_gain: airborne and coming down, the thighs turn by -g x pitch and the legs lengthen at the
+    front (right) and shorten at the rear (left) by -g x the hips' height change of the pitch (roll); going
+    up, or in stance, nothing changes; both pronks do it."""
+    import dhim.envs.scripted as scripted
+    from dhim.envs.scripted import ScriptedController
+
+    env = _teacher_env(2, "task.spawn.random_yaw=false", "task.spawn.air_fraction=1.0")
+    assert not env.foot_contact.any()  # spawned in the air
+    pitch, roll = torch.tensor([-0.2, -0.2]), torch.tensor([0.1, 0.1])  # nose up, the right side down
+    acts = {}
+    for behaviour in ("pronk", "pronk_fwd"):
+        for gain in (0.0, 0.7):
+            ctrl = ScriptedController(env, [behaviour] * 2, flight_level_gain=gain)
+            ctrl.reset(torch.ones(2, dtype=torch.bool))
+            ctrl.since_touchdown[:] = 30  # in the flight, past the push
+            env.pitch, env.roll = pitch.clone(), roll.clone()
+            env.v_z = torch.tensor([-0.5, 0.5])  # world 0 coming down, world 1 going up
+            acts[behaviour, gain] = ctrl()
+        d = acts[behaviour, 0.7] - acts[behaviour, 0.0]
+        lengthen = (torch.tensor(scripted._EXTEND) - torch.tensor(scripted._CROUCH)) / env.cfg.action_scale
+        for leg, (front, right) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):  # FR, FL, RR, RL
+            along = -0.7 * (scripted.FLIGHT_PITCH_LEN * -0.2 * front + scripted.FLIGHT_ROLL_LEN * 0.1 * right)
+            expected = along * lengthen + torch.tensor([0.0, -0.7 * -0.2 / env.cfg.action_scale, 0.0])
+            assert torch.allclose(d[0, 3 * leg: 3 * leg + 3], expected, atol=1e-5), (behaviour, leg, d[0])
+        assert d[1].abs().max() < 1e-6  # going up: no change
+    stand = _standing_teacher(flight_level_gain=0.7)
+    stand.env.pitch = pitch.clone()
+    stand.env.v_z = torch.tensor([-0.5, -0.5])
+    base = _standing_teacher()
+    base.env.pitch = pitch.clone()
+    assert torch.allclose(stand(), base(), atol=1e-5)  # in stance (on the ground): as without
 
 
 def test_pronk_fwd_travels_along_its_heading_whatever_its_yaw():

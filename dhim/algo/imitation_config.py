@@ -7,7 +7,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from dhim.envs.scripted_limits import (H_OFFSET_PER_MPS_RANGE, H_OFFSET_RANGE_M, PRONKS, RAMP_FROM, RAMP_FROM_RANGE,
+from dhim.envs.scripted_limits import (FLIGHT_LEVEL_GAIN_MAX, H_OFFSET_PER_MPS_RANGE, H_OFFSET_RANGE_M, PRONKS, RAMP_FROM, RAMP_FROM_RANGE,
                                          RETRY_STEPS, ROLL_GAIN_MAX)
 from dhim.utils.config import ConfigError
 
@@ -26,6 +26,7 @@ TEACHER_OPTION_KEYS: dict[str, tuple[str, bool | int | float]] = {
     "ramp": ("teacher_ramps", False),
     "ramp_from": ("teacher_ramp_from", RAMP_FROM),
     "h_offset_per_mps": ("teacher_h_offset_per_mps", 0.0),
+    "flight_level_gain": ("teacher_flight_level_gain", 0.0),
 }
 
 
@@ -83,6 +84,10 @@ class ImitationCfg:
     #: by this per rad of roll, the other side's lengthen (ScriptedController.roll_gain, 0 ... 2): on the
     #: plane at v_x^cmd 0.2 the teacher's falls were roll tilts, 0.39 per 20 s without, 0.03 at 0.5
     teacher_roll_gain: float = 0.0
+    #: coming down, the teacher's legs meet the ground as under a level trunk: thighs and leg lengths follow
+    #: the trunk's pitch and roll, this times the full compensation (ScriptedController.flight_level_gain,
+    #: 0 ... 2): on perlin_flat (levels 0-5) the teacher's falls per 20 s 3.0 at 0, 0.81 at 1 (with roll_gain 1)
+    teacher_flight_level_gain: float = 0.0
     #: the teacher's labels change at every step of a cycle but the flight's (ScriptedController.ramp): the
     #: crouch deepens from half its depth to all of it, the held extension shrinks to the nominal pose once
     #: airborne. Its clock (steps since the touchdown), which decides its action and which the policy does
@@ -181,6 +186,9 @@ class ImitationCfg:
         if not 0.0 <= self.teacher_roll_gain <= ROLL_GAIN_MAX:
             raise ConfigError(f"{path}.teacher_roll_gain must be in [0, {ROLL_GAIN_MAX}] (per rad of roll), "
                               f"got {self.teacher_roll_gain!r}")
+        if not 0.0 <= self.teacher_flight_level_gain <= FLIGHT_LEVEL_GAIN_MAX:
+            raise ConfigError(f"{path}.teacher_flight_level_gain must be in [0, {FLIGHT_LEVEL_GAIN_MAX}] (of the legs' "
+                              f"full compensation of the trunk's tilt), got {self.teacher_flight_level_gain!r}")
         lo, hi = RAMP_FROM_RANGE
         if not lo <= self.teacher_ramp_from <= hi:
             raise ConfigError(f"{path}.teacher_ramp_from must be in [{lo}, {hi}] (of the crouch's depth), "

@@ -37,7 +37,7 @@ import torch
 from dhim.envs.math_utils import heading
 # PRONKS (re-exported): the pronking behaviours; the grid's claim is that the better paid of them beats every other one
 from dhim.envs.scripted_limits import (  # noqa: F401
-    H_OFFSET_PER_MPS_RANGE, H_OFFSET_RANGE_M, PRONKS, RAMP_FROM, RAMP_FROM_RANGE, RETRY_STEPS, ROLL_GAIN_MAX)
+    FLIGHT_LEVEL_GAIN_MAX, H_OFFSET_PER_MPS_RANGE, H_OFFSET_RANGE_M, PRONKS, RAMP_FROM, RAMP_FROM_RANGE, RETRY_STEPS, ROLL_GAIN_MAX)
 
 BEHAVIOURS = ("stand", "shuffle", "bob", "rear", "pronk", "pronk_fwd")
 
@@ -66,6 +66,12 @@ LEAN_PER_MPS, LEAN_GAIN, LEAN_MAX, LEAN_FRONT = 0.8, 0.3, 0.6, 1.2
 #: landings of a travelling pronk build up roll over the cycles; a term in the roll angle that
 #: lengthens the low side did not help, one that shortens it does at low speed: roll_gain below)
 PITCH_SHIFT_GAIN, PITCH_SHIFT_MAX, ROLL_KD = 0.1, 0.3, 0.2
+#: the pronks with ``flight_level_gain`` g: coming down (airborne, v_z < 0), the legs meet the ground as if the
+#: trunk were level: the thighs turn by -g x pitch (the feet toward the world's vertical under the hips), and the
+#: legs lengthen (along extend - crouch) by -g FLIGHT_PITCH_LEN x pitch at the front and as much shorter at the
+#: rear, and by -g FLIGHT_ROLL_LEN x roll on the right and shorter on the left: the hips' height differences of a
+#: tilted trunk (0.18 m half-length and 0.13 m half-width over the ~0.12 m an extend - crouch changes a leg)
+FLIGHT_PITCH_LEN, FLIGHT_ROLL_LEN = 1.5, 1.1
 #: the pronks with ``ramp``: the crouch's depth at its k-th step (k = 0 ... crouch_steps - 1) is
 #: ramp_from + (1 - ramp_from) (k + 1) / crouch_steps of the full crouch (ramp_from: RAMP_FROM unless given),
 #: so that each crouch step's label differs from the one before and the policy, which observes its last
@@ -95,7 +101,7 @@ class ScriptedController:
     def __init__(self, env, behaviours: list[str], push: float | None = None, stand_s: float = 0.5,
                  rear_scale: float = 1.6, adapt: bool = True, push_until_liftoff: bool = False,
                  push_hold_steps: int = 0, h_offset: float = 0.0, roll_gain: float = 0.0, ramp: bool = False,
-                 ramp_from: float = RAMP_FROM, h_offset_per_mps: float = 0.0):
+                 ramp_from: float = RAMP_FROM, h_offset_per_mps: float = 0.0, flight_level_gain: float = 0.0):
         bad = sorted(set(behaviours) - set(BEHAVIOURS))
         if bad:
             raise ValueError(f"unknown behaviour {bad[0]!r} (known: {', '.join(BEHAVIOURS)})")
@@ -149,6 +155,14 @@ class ScriptedController:
         if not RAMP_FROM_RANGE[0] <= ramp_from <= RAMP_FROM_RANGE[1]:
             raise ValueError(f"ramp_from must be in [{RAMP_FROM_RANGE[0]}, {RAMP_FROM_RANGE[1]}], got {ramp_from!r}")
         self.ramp_from = float(ramp_from)
+        #: the pronks, coming down: the legs' compensation of the trunk's pitch and roll (FLIGHT_PITCH_LEN), 0 ...
+        #: FLIGHT_LEVEL_GAIN_MAX. Measured (teacher alone, ramp from 0.9, roll_gain 1, perlin_flat levels 0-5,
+        #: 64 worlds x 10 s): 0.81 falls per 20 s at 1 against 3.0 at 0, the landings' level share unchanged
+        #: (~27 %); on pure_flat 85 % level landings against 97 % (docs/imitation.md). It reads the pitch and
+        #: roll (the policy observes them: projected gravity) and the vertical speed (the estimator's v_z)
+        if not 0.0 <= flight_level_gain <= FLIGHT_LEVEL_GAIN_MAX:
+            raise ValueError(f"flight_level_gain must be in [0, {FLIGHT_LEVEL_GAIN_MAX}], got {flight_level_gain!r}")
+        self.flight_level_gain = float(flight_level_gain)
         dev = env.device
         self.kind = torch.tensor([BEHAVIOURS.index(b) for b in behaviours], device=dev)
         self.scale = 1.0 / env.cfg.action_scale
@@ -272,6 +286,14 @@ class ScriptedController:
         travel = (env.vx_cmd > 0).unsqueeze(-1)  # at v_x^cmd <= 0: the in-place pronk
         pronk_fwd = (pronk + torch.where(travel & pushing, lean, zero)
                      + torch.where(travel & (crouching | pushing), roll, zero))
+        if self.flight_level_gain > 0.0:  # coming down: the legs meet the ground as under a level trunk
+            g = self.flight_level_gain
+            pitch, roll_a = env.pitch.unsqueeze(-1), env.roll.unsqueeze(-1)
+            level = -g * (pitch * self.thigh_unit + (FLIGHT_PITCH_LEN * pitch * self.front_sign
+                                                       + FLIGHT_ROLL_LEN * roll_a * self.right_sign) * self.lengthen)
+            descending = (~contact & (env.v_z < 0.0)).unsqueeze(-1)
+            pronk = pronk + torch.where(descending, level, zero)
+            pronk_fwd = pronk_fwd + torch.where(descending, level, zero)
         # rear: a 1.6 s cycle: load the front legs, push them straight, tuck them while the trunk tips back
         c = (self.t % 80).unsqueeze(-1)
         rear = torch.where(c < 15, self.rear_load, torch.where(c < 22, self.rear_push, self.rear_tuck))

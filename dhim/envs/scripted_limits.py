@@ -12,6 +12,8 @@ PRONKS = ("pronk", "pronk_fwd")
 RETRY_STEPS = 10
 #: the largest roll_gain: per rad of roll, along crouch - extend
 ROLL_GAIN_MAX = 2.0
+#: the largest flight_level_gain (1: the legs' full measured compensation of the trunk's tilt, see ScriptedController)
+FLIGHT_LEVEL_GAIN_MAX = 2.0
 #: h_offset's range [m]: the push-off is sized for an apex of h_cmd + h_offset
 H_OFFSET_RANGE_M = (-0.2, 0.3)
 #: h_offset_per_mps's range [m per m/s of |v_x^cmd|]: the push-off's apex target rises with the commanded speed
