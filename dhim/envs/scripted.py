@@ -23,7 +23,8 @@ They live beside the env, below the algorithm, because two layers use them: the 
   landing before; the trunk's pitch at each touchdown shifts lean between the front and rear legs,
   and in stance a roll damper lengthens the legs of the side that drops (and, with ``roll_gain``,
   the legs of the side that is down shorten by the roll angle). At v_x^cmd <= 0 it is the in-place
-  pronk, action for action.
+  pronk, action for action. Both pronks, with ``flight_level_gain``: coming down, the legs meet the
+  ground as under a level trunk (thighs and lengths follow the trunk's pitch and roll).
 
 Actions are joint-target offsets in the policy's units (q* = q_bar + action_scale * a).
 """
