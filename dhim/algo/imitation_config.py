@@ -86,7 +86,7 @@ class ImitationCfg:
     teacher_roll_gain: float = 0.0
     #: coming down, the teacher's legs meet the ground as under a level trunk: thighs and leg lengths follow
     #: the trunk's pitch and roll, this times the full compensation (ScriptedController.flight_level_gain,
-    #: 0 ... 2): on perlin_flat (levels 0-5) the teacher's falls per 20 s 3.0 at 0, 0.81 at 1 (with roll_gain 1)
+    #: 0 ... 2): on perlin_flat (levels 0-5) the teacher's falls per 20 s 3.03 at 0, 0.88 at 1 (with roll_gain 1)
     teacher_flight_level_gain: float = 0.0
     #: the teacher's labels change at every step of a cycle but the flight's (ScriptedController.ramp): the
     #: crouch deepens from half its depth to all of it, the held extension shrinks to the nominal pose once

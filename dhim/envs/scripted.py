@@ -158,8 +158,8 @@ class ScriptedController:
         self.ramp_from = float(ramp_from)
         #: the pronks, coming down: the legs' compensation of the trunk's pitch and roll (FLIGHT_PITCH_LEN), 0 ...
         #: FLIGHT_LEVEL_GAIN_MAX. Measured (teacher alone, ramp from 0.9, roll_gain 1, perlin_flat levels 0-5,
-        #: 64 worlds x 10 s): 0.81 falls per 20 s at 1 against 3.0 at 0, the landings' level share unchanged
-        #: (~27 %); on pure_flat 85 % level landings against 97 % (docs/imitation.md). It reads the pitch and
+        #: 64 worlds x 10 s): 0.88 falls per 20 s at 1 against 3.03 at 0, level landings 24 % against 30 %;
+        #: on pure_flat 84 % against 97 % (docs/imitation.md). It reads the pitch and
         #: roll (the policy observes them: projected gravity) and the vertical speed (the estimator's v_z)
         if not 0.0 <= flight_level_gain <= FLIGHT_LEVEL_GAIN_MAX:
             raise ValueError(f"flight_level_gain must be in [0, {FLIGHT_LEVEL_GAIN_MAX}], got {flight_level_gain!r}")
@@ -292,9 +292,8 @@ class ScriptedController:
             pitch, roll_a = env.pitch.unsqueeze(-1), env.roll.unsqueeze(-1)
             level = -g * (pitch * self.thigh_unit + (FLIGHT_PITCH_LEN * pitch * self.front_sign
                                                        + FLIGHT_ROLL_LEN * roll_a * self.right_sign) * self.lengthen)
-            descending = (~contact & (env.v_z < 0.0)).unsqueeze(-1)
-            pronk = pronk + torch.where(descending, level, zero)
-            pronk_fwd = pronk_fwd + torch.where(descending, level, zero)
+            level = torch.where((~contact & (env.v_z < 0.0)).unsqueeze(-1), level, zero)
+            pronk, pronk_fwd = pronk + level, pronk_fwd + level
         # rear: a 1.6 s cycle: load the front legs, push them straight, tuck them while the trunk tips back
         c = (self.t % 80).unsqueeze(-1)
         rear = torch.where(c < 15, self.rear_load, torch.where(c < 22, self.rear_push, self.rear_tuck))
