@@ -1,0 +1,44 @@
+teacher: pronk_fwd
+teacher_adapts: false
+teacher_pushes_until_liftoff: true
+teacher_push_hold_steps: 6
+teacher_h_offset: 0.07
+teacher_h_offset_per_mps: 0.2
+teacher_roll_gain: 1.0
+teacher_flight_level_gain: 1.0
+teacher_ramps: true
+teacher_ramp_from: 0.9
+rounds: 20
+steps_per_round: 400
+beta:
+- 1.0
+- 0.6
+- 0.4
+- 0.25
+- 0.15
+- 0.1
+student_std: 0.05
+loss: mse
+push_weight: 4.0
+learning_rate: 0.001
+actor_steps: 500
+final_actor_steps: 3000
+mini_batch_size: 4096
+estimator_steps: 20
+estimator_behavior_lr: 0.0
+critic_learning_rate: 0.001
+critic_epochs: 4
+max_samples: 1000000
+save_interval: 2
+vx_range_mps:
+- 0.0
+- 0.7
+h_cmd_range_m: null
+terrain: null
+terrain_types:
+- pure_flat
+- perlin_flat
+- smooth_slope
+max_level: 5
+sim2real: none
+teacher_only: false
