@@ -7,8 +7,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from dhim.envs.scripted_limits import (FLIGHT_LEVEL_GAIN_MAX, H_OFFSET_PER_MPS_RANGE, H_OFFSET_RANGE_M, PRONKS, RAMP_FROM, RAMP_FROM_RANGE,
-                                         RETRY_STEPS, ROLL_GAIN_MAX)
+from dhim.envs.scripted_limits import OPTION_BOUNDS, PRONKS, RAMP_FROM, bound_error
 from dhim.utils.config import ConfigError
 
 #: the scripted behaviours a student may imitate (dhim.envs.scripted's pronks)
@@ -171,28 +170,9 @@ class ImitationCfg:
             v = getattr(self, key)
             if int(v) != v or v < (0 if key == "rounds" else 1):
                 raise ConfigError(f"{path}.{key} must be a positive integer, got {v!r}")
-        hold = self.teacher_push_hold_steps
-        if int(hold) != hold or not 0 <= hold <= RETRY_STEPS:
-            raise ConfigError(f"{path}.teacher_push_hold_steps must be an integer in [0, {RETRY_STEPS}] (the teacher's "
-                              f"retry), got {hold!r}")
-        lo, hi = H_OFFSET_RANGE_M
-        if not lo <= self.teacher_h_offset <= hi:
-            raise ConfigError(f"{path}.teacher_h_offset must be in [{lo}, {hi}] m (the push-off's range), "
-                              f"got {self.teacher_h_offset!r}")
-        lo, hi = H_OFFSET_PER_MPS_RANGE
-        if not lo <= self.teacher_h_offset_per_mps <= hi:
-            raise ConfigError(f"{path}.teacher_h_offset_per_mps must be in [{lo}, {hi}] m per m/s of |v_x^cmd|, "
-                              f"got {self.teacher_h_offset_per_mps!r}")
-        if not 0.0 <= self.teacher_roll_gain <= ROLL_GAIN_MAX:
-            raise ConfigError(f"{path}.teacher_roll_gain must be in [0, {ROLL_GAIN_MAX}] (per rad of roll), "
-                              f"got {self.teacher_roll_gain!r}")
-        if not 0.0 <= self.teacher_flight_level_gain <= FLIGHT_LEVEL_GAIN_MAX:
-            raise ConfigError(f"{path}.teacher_flight_level_gain must be in [0, {FLIGHT_LEVEL_GAIN_MAX}] (of the legs' "
-                              f"full compensation of the trunk's tilt), got {self.teacher_flight_level_gain!r}")
-        lo, hi = RAMP_FROM_RANGE
-        if not lo <= self.teacher_ramp_from <= hi:
-            raise ConfigError(f"{path}.teacher_ramp_from must be in [{lo}, {hi}] (of the crouch's depth), "
-                              f"got {self.teacher_ramp_from!r}")
+        for kw, (key, _) in TEACHER_OPTION_KEYS.items():
+            if kw in OPTION_BOUNDS and (msg := bound_error(kw, getattr(self, key), f"{path}.{key}")) is not None:
+                raise ConfigError(msg)
         if int(self.final_actor_steps) != self.final_actor_steps or self.final_actor_steps < 0:
             raise ConfigError(f"{path}.final_actor_steps must be an integer >= 0, got {self.final_actor_steps!r}")
         if not self.estimator_behavior_lr >= 0.0:

@@ -37,8 +37,7 @@ import torch
 
 from dhim.envs.math_utils import heading
 # PRONKS (re-exported): the pronking behaviours; the grid's claim is that the better paid of them beats every other one
-from dhim.envs.scripted_limits import (  # noqa: F401
-    FLIGHT_LEVEL_GAIN_MAX, H_OFFSET_PER_MPS_RANGE, H_OFFSET_RANGE_M, PRONKS, RAMP_FROM, RAMP_FROM_RANGE, RETRY_STEPS, ROLL_GAIN_MAX)
+from dhim.envs.scripted_limits import PRONKS, RAMP_FROM, RETRY_STEPS, bound_error  # noqa: F401
 
 BEHAVIOURS = ("stand", "shuffle", "bob", "rear", "pronk", "pronk_fwd")
 
@@ -108,6 +107,11 @@ class ScriptedController:
             raise ValueError(f"unknown behaviour {bad[0]!r} (known: {', '.join(BEHAVIOURS)})")
         if len(behaviours) != env.num_envs:
             raise ValueError(f"{len(behaviours)} behaviours for {env.num_envs} worlds")
+        options = dict(push_hold_steps=push_hold_steps, h_offset=h_offset, h_offset_per_mps=h_offset_per_mps,
+                       roll_gain=roll_gain, ramp_from=ramp_from, flight_level_gain=flight_level_gain)
+        for kw, value in options.items():  # (their bounds: scripted_limits.OPTION_BOUNDS)
+            if (msg := bound_error(kw, value)) is not None:
+                raise ValueError(msg)
         self.env = env
         #: correct the push-off (apex error), the lean (cycle speed) and its front/rear shift (touchdown
         #: pitch) after every landing; False: each is a function of the commands alone (a teacher whose
@@ -121,19 +125,12 @@ class ScriptedController:
         #: the pronks' extension is held this many steps past the push-off's extend_steps, on the ground or
         #: in the air (then the nominal pose): the pose of the legs barely changes a flight, and a student,
         #: which cannot see the lift-off, is not told to drop its push at a moment it cannot tell
-        if int(push_hold_steps) != push_hold_steps or not 0 <= push_hold_steps <= RETRY_STEPS:
-            raise ValueError(f"push_hold_steps must be an integer in [0, {RETRY_STEPS}], got {push_hold_steps!r}")
         self.push_hold_steps = int(push_hold_steps)
         #: the pronks' push-off is sized (and, adapting, corrected) for an apex of h_cmd + h_offset [m]: a
         #: teacher whose student copies its push short (imitation's teacher_h_offset) labels a harder one
-        if not H_OFFSET_RANGE_M[0] <= h_offset <= H_OFFSET_RANGE_M[1]:
-            raise ValueError(f"h_offset must be in [{H_OFFSET_RANGE_M[0]}, {H_OFFSET_RANGE_M[1]}] m, got {h_offset!r}")
         self.h_offset = float(h_offset)
         #: ... + h_offset_per_mps * |v_x^cmd| [m per m/s]: travelling, the same push flies lower (the teacher
         #: alone, ramp from 0.9: apex - h_cmd +0.04 / -0.01 / -0.07 m at 0.3 / 0.5 / 0.7 m/s, docs/imitation.md)
-        lo, hi = H_OFFSET_PER_MPS_RANGE
-        if not lo <= h_offset_per_mps <= hi:
-            raise ValueError(f"h_offset_per_mps must be in [{lo}, {hi}] m per m/s, got {h_offset_per_mps!r}")
         self.h_offset_per_mps = float(h_offset_per_mps)
         #: pronk_fwd, travelling, in stance (crouch and push-off): the legs of the side that is down (by
         #: the trunk's roll) shorten by roll_gain per rad of roll (along crouch - extend), the other side's
@@ -141,8 +138,6 @@ class ScriptedController:
         #: alone, v_x^cmd 0.2, 64 worlds x 20 s): 0.39 falls per 20 s at 0 (18 of 25 roll tilts), 0.03 at 0.5,
         #: 0.00 at 1.0 (the low side lengthening instead, at 0.5 per rad: 0.69; docs/imitation.md). It reads the roll, which
         #: the policy observes (projected gravity)
-        if not 0.0 <= roll_gain <= ROLL_GAIN_MAX:
-            raise ValueError(f"roll_gain must be in [0, {ROLL_GAIN_MAX}], got {roll_gain!r}")
         self.roll_gain = float(roll_gain)
         #: the pronks' labels change at every step of a cycle but the flight's: the crouch deepens from
         #: RAMP_FROM of its depth to all of it, and the held extension (push_hold_steps, once airborne)
@@ -153,16 +148,12 @@ class ScriptedController:
         #: with ramp: the crouch's first step's share of its full depth (RAMP_FROM_RANGE). Nearer 1 the crouch
         #: is deeper on average (the ramping teacher's apex is lower than the constant one's, a shallower
         #: stroke), and the steps' labels are closer together
-        if not RAMP_FROM_RANGE[0] <= ramp_from <= RAMP_FROM_RANGE[1]:
-            raise ValueError(f"ramp_from must be in [{RAMP_FROM_RANGE[0]}, {RAMP_FROM_RANGE[1]}], got {ramp_from!r}")
         self.ramp_from = float(ramp_from)
         #: the pronks, coming down: the legs' compensation of the trunk's pitch and roll (FLIGHT_PITCH_LEN), 0 ...
         #: FLIGHT_LEVEL_GAIN_MAX. Measured (teacher alone, ramp from 0.9, roll_gain 1, perlin_flat levels 0-5,
         #: 64 worlds x 10 s): 0.88 falls per 20 s at 1 against 3.03 at 0, level landings 24 % against 30 %;
         #: on pure_flat 84 % against 97 % (docs/imitation.md). It reads the pitch and
         #: roll (the policy observes them: projected gravity) and the vertical speed (the estimator's v_z)
-        if not 0.0 <= flight_level_gain <= FLIGHT_LEVEL_GAIN_MAX:
-            raise ValueError(f"flight_level_gain must be in [0, {FLIGHT_LEVEL_GAIN_MAX}], got {flight_level_gain!r}")
         self.flight_level_gain = float(flight_level_gain)
         dev = env.device
         self.kind = torch.tensor([BEHAVIOURS.index(b) for b in behaviours], device=dev)
