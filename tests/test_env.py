@@ -335,3 +335,40 @@ def test_the_env_package_names_its_modules_plainly():
 
     for path in Path(env_module.__file__).parent.glob("*.py"):
         assert not re.search(r"^\s*(from\s+\S+\s+)?import\s+\S+\s+as\s+[A-Z]\b", path.read_text(), re.M), path.name
+
+
+def test_failed_landings_are_counted_by_their_cause():
+    """Pronking on the plane under dr_pd (some landings fail): the env counts each landing beyond the
+    tolerance by its cause exactly as its touchdown attitude says, per world and episode; every failed
+    landing has a cause; and the evaluation's shares are those counts per landing."""
+    from dhim.envs.jumps import LANDING_FAILS, landing_fail_summary
+    from dhim.envs.scripted import ScriptedController
+
+    n = 16
+    env = make_env("sim2real=dr_pd", num_envs=n)
+    env.reset()
+    ctrl = ScriptedController(env, ["pronk_fwd"] * n)
+    ctrl.reset(torch.ones(n, dtype=torch.bool))
+    tol = env.cfg.landing.roll_pitch_tol_rad
+    mine = {k: torch.zeros(n) for k in LANDING_FAILS}
+    failed_seen = 0.0
+    with torch.inference_mode():
+        for _ in range(500):
+            _, _, dones, _ = env.step(ctrl())
+            ctrl.reset(dones)
+            td, roll, pitch = env.last_jump_ended, env.touchdown_roll, env.touchdown_pitch
+            mine["landings_nose_up"] += (td & (pitch < -tol)).float()
+            mine["landings_nose_down"] += (td & (pitch > tol)).float()
+            mine["landings_rolled"] += (td & (roll.abs() > tol)).float()
+            failed_seen += float((td & ((roll.abs() > tol) | (pitch.abs() > tol))).sum())
+            for k in mine:
+                mine[k] = torch.where(dones, torch.zeros_like(mine[k]), mine[k])
+    assert failed_seen > 0, "no landing failed: the test saw nothing to count"
+    for k in LANDING_FAILS:
+        assert torch.equal(getattr(env, k), mine[k]), k
+    failed = env.jump_count - env.landing_successes
+    causes = sum(getattr(env, k) for k in LANDING_FAILS)
+    assert bool((causes >= failed).all()) and all(bool((getattr(env, k) <= failed).all()) for k in LANDING_FAILS)
+    shares = landing_fail_summary(4, {"landings_nose_up": 1, "landings_nose_down": 0, "landings_rolled": 2})
+    assert list(shares.values()) == [25.0, 0.0, 50.0]
+    assert all(math.isnan(v) for v in landing_fail_summary(0, dict.fromkeys(LANDING_FAILS, 0)).values())

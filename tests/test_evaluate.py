@@ -14,6 +14,7 @@ import pytest
 import torch
 from test_scripts import ROOT, TINY, run
 
+from dhim.eval.metrics import FAIL_COLUMNS
 from dhim.terrain.config import TERRAIN_TYPES
 
 
@@ -78,6 +79,11 @@ def test_two_checkpoints_are_compared_on_the_same_episodes(curriculum_run, tmp_p
         overall = [x for x in csv.DictReader(f) if x["terrain"] == "all"]
     assert [x["label"] for x in overall] == ["a", "b"]
     assert float(overall[0]["Survival (s) SE"]) >= 0.0 and overall[0]["Jumps/ep. SE"] != ""
+    # the failed landings by cause: a table of their own (one row per checkpoint) and the CSV's last columns
+    assert set(FAIL_COLUMNS) <= set(overall[0]) and list(overall[0])[-len(FAIL_COLUMNS):] == list(FAIL_COLUMNS)
+    i = next(k for k, line in enumerate(lines) if line.startswith("### failed landings by cause"))
+    assert [c.strip() for c in lines[i + 2].split("|")[2:-1]] == list(FAIL_COLUMNS)
+    assert [line.split("|")[1].strip() for line in lines[i + 4:i + 6]] == ["a", "b"]
 
 
 def test_evaluate_on_a_terrain_preset_with_levels_and_types(curriculum_run, tmp_path):

@@ -200,7 +200,7 @@ def test_onnx_equals_the_torch_actor_on_env_observations(exported, warp_env):
 # --- bookkeeping: the same jump / landing counts as the env --------------------------------
 def test_bookkeeping_counts_jumps_and_landings_like_the_env():
     from dhim.deploy.mujoco_runtime import Bookkeeping, Sim2SimResult
-    from dhim.envs.jumps import JumpState
+    from dhim.envs.jumps import LANDING_FAILS, JumpState
     from dhim.envs.lunar_pronk import LunarPronkEnv
 
     rng = np.random.default_rng(0)
@@ -224,7 +224,7 @@ def test_bookkeeping_counts_jumps_and_landings_like_the_env():
                              torch.zeros(1, dtype=torch.bool)),
         jump_count=torch.zeros(1), apex_err_sum=torch.zeros(1), h_cmd=torch.full((1,), h_cmd),
         landing_successes=torch.zeros(1), touchdown_roll=torch.zeros(1),
-        touchdown_pitch=torch.zeros(1))
+        touchdown_pitch=torch.zeros(1), **{k: torch.zeros(1) for k in LANDING_FAILS})
     book = Bookkeeping(h_thr, 5, 0.25)
     for k in range(T):
         ns.com_height = torch.tensor([h[k]], dtype=torch.float32)
@@ -234,13 +234,16 @@ def test_bookkeeping_counts_jumps_and_landings_like_the_env():
         book.step(float(ns.com_height), h_cmd, bool(contact[k]), float(ns.roll), float(ns.pitch))
     assert book.jumps == int(ns.jump_count) and book.jumps >= 10
     assert book.landing_successes == int(ns.landing_successes)
+    assert book.fails == {k: int(getattr(ns, k)) for k in LANDING_FAILS} and sum(book.fails.values()) > 0
     assert book.apex_err_sum == pytest.approx(float(ns.apex_err_sum), abs=1e-4)
     # the summary's "landings" (play.py's key) is the jump count: every jump ends in its landing
     res = Sim2SimResult(episodes=[{"survival_s": 1.0, "episode_s": 1.0, "time_out": True, "jumps": book.jumps,
-                                   "apex_err_sum": book.apex_err_sum, "landing_successes": book.landing_successes}])
+                                   "apex_err_sum": book.apex_err_sum, "landing_successes": book.landing_successes,
+                                   **book.fails}])
     s = res.summary()
     assert s["landings"] == s["jumps"] == book.jumps
     assert s["Landing SR (%)"] == pytest.approx(100.0 * book.landing_successes / book.jumps)
+    assert s["Landed nose up (%)"] == pytest.approx(100.0 * book.fails["landings_nose_up"] / book.jumps)
 
 
 # --- physics: open-loop replay in both engines ----------------------------------------------

@@ -37,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"checkpoint not found: {args.checkpoint}")
 
     from dhim.cli import warn_if_unfixed_hfield
-    from dhim.envs.jumps import landing_summary
+    from dhim.envs.jumps import LANDING_FAILS, landing_fail_summary, landing_summary
     from dhim.eval.render import choose_gl_backend
 
     gl = None if args.no_video else choose_gl_backend()  # before mujoco is imported
@@ -112,6 +112,7 @@ def main(argv: list[str] | None = None) -> int:
         "falls": int((live & (metrics.result["time_out"] < 0.5)).sum()),
         "jumps": int(jumps), "landings": int(jumps),  # an alias: every jump ends in its landing
         **landing_summary(jumps, succ, err),
+        **landing_fail_summary(jumps, {k: getattr(env, k).sum() + metrics.result[k].sum() for k in LANDING_FAILS}),
         "sim wall time (s)": round(sim_s, 1),
     })
     print("[play] metrics: " + jsonio.dumps(summary, default=float))  # NaN (nothing measured) as null

@@ -27,7 +27,7 @@ import numpy as np
 
 from dhim.deploy.spec import ESTIMATE_NAMES, load_spec
 from dhim.envs.history import HistoryRing, ring_size
-from dhim.envs.jumps import JumpState, jump_step, landing_summary
+from dhim.envs.jumps import LANDING_FAILS, JumpState, jump_step, landing_fail_summary, landing_summary
 from dhim.envs.math_utils import roll_pitch
 from dhim.envs.spawn import spawn_base_height, stance_feet_xy
 from dhim.inference import eval_h_cmd  # torch-free: the rule, not the loader
@@ -365,6 +365,8 @@ class Bookkeeping:
     jumps: int = 0
     apex_err_sum: float = 0.0
     landing_successes: int = 0
+    #: the failed landings by cause (dhim.envs.jumps.LANDING_FAILS, the env's counters)
+    fails: dict = field(default_factory=lambda: dict.fromkeys(LANDING_FAILS, 0))
 
     def step(self, h: float, h_cmd: float, any_contact: bool, roll: float, pitch: float) -> None:
         self.state, touchdown = jump_step(self.state, np.asarray(h), np.asarray(bool(any_contact)), self.h_thr,
@@ -373,6 +375,9 @@ class Bookkeeping:
             self.jumps += 1
             self.apex_err_sum += abs(float(self.state.apex) - h_cmd)
             self.landing_successes += int(abs(roll) <= self.tol and abs(pitch) <= self.tol)
+            self.fails["landings_nose_up"] += int(pitch < -self.tol)
+            self.fails["landings_nose_down"] += int(pitch > self.tol)
+            self.fails["landings_rolled"] += int(abs(roll) > self.tol)
 
 
 @dataclass
@@ -397,6 +402,7 @@ class Sim2SimResult:
             "falls": sum(1 for e in eps if not e["time_out"]),
             "jumps": jumps, "landings": jumps,  # an alias: every jump ends in its landing (play.py's key)
             **landing_summary(jumps, sum(e["landing_successes"] for e in eps), sum(e["apex_err_sum"] for e in eps)),
+            **landing_fail_summary(jumps, {k: sum(e[k] for e in eps) for k in LANDING_FAILS}),
             "Survival (s)": float(np.mean([e["survival_s"] for e in eps])) if eps else float("nan"),
             "sim wall time (s)": round(self.wall_s, 1),
             "real-time factor": round(sum(e["episode_s"] for e in eps) / self.wall_s, 2) if self.wall_s > 0
@@ -460,7 +466,7 @@ def run_episodes(rt: MujocoRuntime, episodes: int = 1, seconds: float | None = N
         time_out = not terminated
         res.episodes.append({"survival_s": seconds if time_out else n * rt.dt, "episode_s": n * rt.dt,
                              "time_out": time_out, "jumps": book.jumps, "apex_err_sum": book.apex_err_sum,
-                             "landing_successes": book.landing_successes})
+                             "landing_successes": book.landing_successes, **book.fails})
         if viewer is not None and not viewer.is_running():
             break
     res.wall_s = time.perf_counter() - t0

@@ -50,6 +50,20 @@ def policy_airborne(s: JumpState):
     return (s.air_steps > 0) & ~s.spawn
 
 
+#: the failed landings by their cause: the env's per-episode counter (and last_episode's key) -> the column it
+#: becomes in a summary, the share of the landings [%] beyond the roll/pitch tolerance that way (a landing
+#: nose up and rolled counts in both; a good landing in none). Pitch > 0 is nose down (ZYX Euler)
+LANDING_FAILS = {"landings_nose_up": "Landed nose up (%)", "landings_nose_down": "Landed nose down (%)",
+                 "landings_rolled": "Landed rolled (%)"}
+
+
+def landing_fail_summary(jumps: float, counts: dict) -> dict[str, float]:
+    """LANDING_FAILS' columns from the totals of some episodes (``counts``: counter name -> total); NaN
+    when there was no jump."""
+    jumps = float(jumps)
+    return {col: 100.0 * float(counts[k]) / jumps if jumps > 0 else float("nan") for k, col in LANDING_FAILS.items()}
+
+
 def landing_summary(jumps: float, landing_successes: float, apex_err_sum: float) -> dict[str, float]:
     """Table I's two jump columns from the totals of some episodes: ``Landing SR (%)`` (good
     landings per landing; a landing is a jump's touchdown, so per jump) and ``Height Err. (m)``

@@ -123,6 +123,11 @@ class LunarPronkEnv(VecEnv):
         self.jump_count = z(n)
         self.apex_err_sum = z(n)
         self.landing_successes = z(n)
+        #: landings this episode beyond the tolerance by the nose up (pitch < -tol), the nose down (pitch > tol),
+        #: and rolled (|roll| > tol): the failed landings by their cause (one may count in two)
+        self.landings_nose_up = z(n)
+        self.landings_nose_down = z(n)
+        self.landings_rolled = z(n)
         self.touchdown_roll = z(n)
         self.touchdown_pitch = z(n)
         self.episode_sums = {k: z(n) for k in self.reward_names}
@@ -298,6 +303,9 @@ class LunarPronkEnv(VecEnv):
         tol = self.cfg.landing.roll_pitch_tol_rad
         landing_ok = touchdown & (self.roll.abs() <= tol) & (self.pitch.abs() <= tol)
         self.landing_successes = self.landing_successes + landing_ok.float()
+        self.landings_nose_up = self.landings_nose_up + (touchdown & (self.pitch < -tol)).float()
+        self.landings_nose_down = self.landings_nose_down + (touchdown & (self.pitch > tol)).float()
+        self.landings_rolled = self.landings_rolled + (touchdown & (self.roll.abs() > tol)).float()
         self.touchdown_roll = torch.where(touchdown, self.roll, self.touchdown_roll)
         self.touchdown_pitch = torch.where(touchdown, self.pitch, self.touchdown_pitch)
         self.last_jump_ended = touchdown  # play.py marks jump cycles with it
@@ -394,7 +402,7 @@ class LunarPronkEnv(VecEnv):
         valid = {"landing_success": self.jump_count > 0, "peak_height_error_m": self.jump_count > 0}
         # "landings": an alias of "jumps" (every jump ends in the touchdown that is its landing)
         self.last_episode = dict(stats, done=dones, landings=self.jump_count, landing_successes=self.landing_successes,
-                                 apex_err_sum=self.apex_err_sum)
+                                 apex_err_sum=self.apex_err_sum, **{k: getattr(self, k) for k in jumps.LANDING_FAILS})
         if self.curriculum is not None:
             stats["terrain_level"] = self.curriculum.levels.float()
             ls = torch.where(self.jump_count > 0, landing_rate, torch.full_like(landing_rate, float("nan")))
@@ -482,7 +490,7 @@ class LunarPronkEnv(VecEnv):
         self.last_actions = torch.where(m1, torch.zeros_like(self.last_actions), self.last_actions)
         self.disturb_steps = torch.where(mask, torch.zeros_like(self.disturb_steps), self.disturb_steps)
         self.disturb_force = torch.where(m1, torch.zeros_like(self.disturb_force), self.disturb_force)
-        for name in ("jump_count", "apex_err_sum", "landing_successes",
+        for name in ("jump_count", "apex_err_sum", "landing_successes", *jumps.LANDING_FAILS,
                      "prev_w_takeoff", "prev_w_land", "touchdown_roll", "touchdown_pitch"):
             setattr(self, name, torch.where(mask, zero, getattr(self, name)))
         js = self.jump_state

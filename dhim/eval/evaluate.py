@@ -10,7 +10,7 @@ from pathlib import Path
 
 import torch
 
-from dhim.eval.metrics import SE_COLUMNS, TABLE_COLUMNS, EpisodeMetrics, format_table, mean_se
+from dhim.eval.metrics import FAIL_COLUMNS, SE_COLUMNS, TABLE_COLUMNS, EpisodeMetrics, format_table, mean_se
 from dhim.inference import LoadedPolicy, eval_h_cmd, load_policy
 from dhim.terrain.config import TERRAIN_TYPES
 
@@ -220,6 +220,9 @@ def write_tables(results: list[tuple[str, dict]], out_dir: str | None) -> str:
         cols = tuple(c for c, _ in PAIRED)
         lines += [f"### against {results[0][0]}, episode by episode (the same episodes; difference ± its standard error)",
                   "", format_table(paired, columns=cols), ""]
+    lines += ["### failed landings by cause (share of all landings beyond the roll/pitch tolerance that way; "
+              "one may count twice)", "", format_table([(label, r["overall"]) for label, r in results],
+                                                       columns=FAIL_COLUMNS), ""]
     for label, r in results:
         lines += [f"### {label}: by terrain type", "",
                   format_table([(name, s) for name, s in r["by_type"]], first="Terrain"), "",
@@ -233,13 +236,13 @@ def write_tables(results: list[tuple[str, dict]], out_dir: str | None) -> str:
         with open(out / "table1.csv", "w", newline="") as f:
             w = csv.writer(f)
             se = [f"{c} SE" for c in SE_COLUMNS]
-            w.writerow(["label", "checkpoint", "terrain", "speed_mps", *TABLE_COLUMNS, "episodes", *se])
+            w.writerow(["label", "checkpoint", "terrain", "speed_mps", *TABLE_COLUMNS, "episodes", *se, *FAIL_COLUMNS])
             for label, r in results:
                 w.writerow([label, r["path"], "all", "all", *[_num(r["overall"][c]) for c in TABLE_COLUMNS],
-                            r["overall"]["episodes"], *[_num(r["overall"][c]) for c in se]])
+                            r["overall"]["episodes"], *[_num(r["overall"][c]) for c in (*se, *FAIL_COLUMNS)]])
                 for name, v, s in r["cells"]:
                     w.writerow([label, r["path"], name, v, *[_num(s[c]) for c in TABLE_COLUMNS], s["episodes"],
-                                *[_num(s[c]) for c in se]])
+                                *[_num(s[c]) for c in (*se, *FAIL_COLUMNS)]])
     return md
 
 

@@ -8,6 +8,8 @@
 - peak-height error: mean over jumps of |max CoM height of the flight - h_cmd| (m);
 - jumps per episode and the share of episodes with at least one jump (ours, beside the paper's
   columns): a policy that stands survives every episode and must not read as one that pronks.
+- the failed landings by cause (ours, in their own table and the CSV): the shares of the landings
+  beyond the tolerance nose up, nose down and rolled (one landing may count twice).
 
 Survival, landing success, height error and jumps come with one standard error over the episodes
 (``"<column> SE"``; the tables print ``value ± SE``): the episodes are the independent units, so the
@@ -24,13 +26,15 @@ from dataclasses import dataclass, field
 
 import torch
 
-from dhim.envs.jumps import landing_summary
+from dhim.envs.jumps import LANDING_FAILS, landing_fail_summary, landing_summary
 
 ESTIMATES = ("v_x", "v_y", "v_z", "h")  #: order of the estimator outputs and of est_target
 TABLE_COLUMNS = ("v_z MSE", "v_x MSE", "v_y MSE", "h MSE", "Survival (s)", "Landing SR (%)", "Height Err. (m)",
                  "Jumps/ep.", "Jumped (%)")
 #: the columns that get a standard error over episodes (the summary's ``"<column> SE"``)
 SE_COLUMNS = ("Survival (s)", "Landing SR (%)", "Height Err. (m)", "Jumps/ep.")
+#: ours, beside Table I: the failed landings by cause (dhim.envs.jumps.LANDING_FAILS), shares of all landings
+FAIL_COLUMNS = tuple(LANDING_FAILS.values())
 
 
 def mean_se(x: torch.Tensor) -> float:
@@ -62,7 +66,7 @@ class EpisodeMetrics:
     active: torch.Tensor = field(init=False)
     result: dict[str, torch.Tensor] = field(init=False)
 
-    KEYS = ("survival_s", "time_out", "jumps", "landing_successes", "apex_err_sum")  # landings = jumps
+    KEYS = ("survival_s", "time_out", "jumps", "landing_successes", "apex_err_sum", *LANDING_FAILS)  # landings = jumps
 
     def __post_init__(self) -> None:
         n, dev = self.num_envs, self.device
@@ -98,6 +102,7 @@ class EpisodeMetrics:
             out[f"{name} MSE"] = float(self.sq_err[m, i].sum() / steps) if steps > 0 else float("nan")
         out["Survival (s)"] = float(r["survival_s"].mean()) if m.any() else float("nan")
         out.update(landing_summary(r["jumps"].sum(), r["landing_successes"].sum(), r["apex_err_sum"].sum()))
+        out.update(landing_fail_summary(r["jumps"].sum(), {k: r[k].sum() for k in LANDING_FAILS}))
         out["episodes"] = int(m.sum())
         out["time-outs (%)"] = float(100.0 * r["time_out"].mean()) if m.any() else float("nan")
         out["Jumps/ep."] = float(r["jumps"].mean()) if m.any() else float("nan")
