@@ -220,8 +220,12 @@ def test_table_one_counts_jumps_so_that_standing_cannot_pass_for_pronking():
     t = torch.tensor
     m.add_episode_ends(t([True, True, True]), {
         "survival_s": t([20.0, 20.0, 12.0]), "time_out": t([1.0, 1.0, 0.0]), "jumps": t([0.0, 12.0, 6.0]),
-        "landing_successes": t([0.0, 11.0, 4.0]), "apex_err_sum": t([0.0, 0.36, 0.3])})
+        "landing_successes": t([0.0, 11.0, 4.0]), "apex_err_sum": t([0.0, 0.36, 0.3]),
+        "landings_nose_up": t([0.0, 1.0, 1.0]), "landings_nose_down": t([0.0, 0.0, 1.0]), "landings_rolled": t([0.0, 0.0, 1.0])})
     s = m.summary()
+    # the 3 failed landings by cause, per landing (the third episode's second failure was nose down and rolled)
+    assert (s["Landed nose up (%)"], s["Landed nose down (%)"], s["Landed rolled (%)"]) == pytest.approx(
+        (100.0 * 2 / 18, 100.0 / 18, 100.0 / 18))
     assert s["Jumps/ep."] == pytest.approx(6.0) and s["Jumped (%)"] == pytest.approx(200.0 / 3)
     assert s["Landing SR (%)"] == pytest.approx(100.0 * 15 / 18) and s["Height Err. (m)"] == pytest.approx(0.66 / 18)
     # one standard error over the episodes: a mean's, and the per-jump columns' a ratio's (the delta method)
