@@ -112,8 +112,9 @@ def test_the_rounds_report_the_sign_of_the_apex_error(dagger):
         runner.teacher = kept
     for st in stats.values():
         assert st.jumps_per_20s > 0 and abs(st.apex_bias_m) <= st.apex_err_m + 1e-6, stats
+        assert 0.0 <= st.nose_up <= 1.0 - st.landing_success + 1e-6, stats  # nose-up landings are failed ones
     assert stats[0.15].apex_bias_m > 0.05 and stats[-0.15].apex_bias_m < -0.05, stats
-    assert all("apex_bias_m" in h for h in runner.history)
+    assert all("apex_bias_m" in h and "nose_up" in h for h in runner.history)
 
 
 def test_evaluate_reads_the_imitation_checkpoint(dagger):

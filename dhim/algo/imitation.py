@@ -382,6 +382,8 @@ class RoundStats:
     falls_per_20s: float
     apex_err_m: float
     landing_success: float
+    #: the share of the landings beyond the tolerance nose up (dhim.envs.jumps.LANDING_FAILS)
+    nose_up: float = 0.0
     apex_bias_m: float = 0.0
 
 
@@ -391,13 +393,14 @@ class _Tally:
     def __init__(self, env) -> None:
         self.env = env
         z = lambda: torch.zeros((), device=env.device)  # noqa: E731
-        self.ended = {"jumps": z(), "apex_err_sum": z(), "landing_successes": z()}
+        self.ended = {"jumps": z(), "apex_err_sum": z(), "landing_successes": z(), "landings_nose_up": z()}
         self.falls = z()
         self.apex_bias_sum, self.landed = z(), z()  # over the jumps that landed: sum of apex - h_cmd, count
 
     def total(self) -> dict[str, torch.Tensor]:
         env = self.env
-        running = {"jumps": env.jump_count, "apex_err_sum": env.apex_err_sum, "landing_successes": env.landing_successes}
+        running = {"jumps": env.jump_count, "apex_err_sum": env.apex_err_sum, "landing_successes": env.landing_successes,
+                   "landings_nose_up": env.landings_nose_up}
         return {k: self.ended[k] + running[k].sum() for k in self.ended}
 
     def add(self, dones: torch.Tensor, time_outs: torch.Tensor) -> None:
@@ -476,6 +479,7 @@ class ImitationRunner:
         return RoundStats(jumps_per_20s=20.0 * jumps / world_s, falls_per_20s=20.0 * float(tally.falls) / world_s,
                           apex_err_m=float(after["apex_err_sum"] - before["apex_err_sum"]) / max(jumps, 1.0),
                           landing_success=float(after["landing_successes"] - before["landing_successes"]) / max(jumps, 1.0),
+                          nose_up=float(after["landings_nose_up"] - before["landings_nose_up"]) / max(jumps, 1.0),
                           apex_bias_m=float(tally.apex_bias_sum) / max(float(tally.landed), 1.0))
 
     def measure_teacher(self, steps: int, print_fn=print) -> RoundStats:
@@ -484,7 +488,8 @@ class ImitationRunner:
         st = self._collect(steps, teacher_only=True)
         print_fn(f"teacher {self.icfg.teacher}: {self.env.num_envs} worlds x {steps * self.env.dt:.0f} s | jumps/20s "
                  f"{st.jumps_per_20s:.1f} | falls/20s {st.falls_per_20s:.2f} | apex err {st.apex_err_m:.3f} m "
-                 f"(apex - h_cmd {st.apex_bias_m:+.3f}) | landing {100 * st.landing_success:.0f}% | {time.perf_counter() - t0:.0f} s", flush=True)
+                 f"(apex - h_cmd {st.apex_bias_m:+.3f}) | landing {100 * st.landing_success:.0f}% "
+                 f"(nose up {100 * st.nose_up:.0f}%) | {time.perf_counter() - t0:.0f} s", flush=True)
         return st
 
     def learn(self, rounds: int | None = None, print_fn=print) -> list[dict]:
@@ -514,7 +519,8 @@ class ImitationRunner:
                      f"{losses['behavior']:.4f} (end {losses['behavior_end']:.4f}) | own {losses['own_err']:.3f} (push "
                      f"{losses['own_err_push']:.3f}) | value {losses['value']:.3f}{est} | "
                      f"jumps/20s {st.jumps_per_20s:.1f} | falls/20s {st.falls_per_20s:.2f} | apex err {st.apex_err_m:.3f} m "
-                     f"({st.apex_bias_m:+.3f}) | landing {100 * st.landing_success:.0f}% | {t1 - t0:.0f}+{t2 - t1:.0f} s", flush=True)
+                     f"({st.apex_bias_m:+.3f}) | landing {100 * st.landing_success:.0f}% "
+                     f"(nose up {100 * st.nose_up:.0f}%) | {t1 - t0:.0f}+{t2 - t1:.0f} s", flush=True)
             if self.log_dir is not None and ((r + 1) % ic.save_interval == 0 or r + 1 == end):
                 self.save(os.path.join(self.log_dir, f"model_{r + 1}.pt"))
         return self.history
