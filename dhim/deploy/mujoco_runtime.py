@@ -27,7 +27,7 @@ import numpy as np
 
 from dhim.deploy.spec import ESTIMATE_NAMES, load_spec
 from dhim.envs.history import HistoryRing, ring_size
-from dhim.envs.jumps import LANDING_FAILS, JumpState, jump_step, landing_fail_summary, landing_summary
+from dhim.envs.jumps import LANDING_FAILS, JumpState, jump_step, landing_fail_summary, landing_fails, landing_summary
 from dhim.envs.math_utils import roll_pitch
 from dhim.envs.spawn import spawn_base_height, stance_feet_xy
 from dhim.inference import eval_h_cmd  # torch-free: the rule, not the loader
@@ -375,9 +375,8 @@ class Bookkeeping:
             self.jumps += 1
             self.apex_err_sum += abs(float(self.state.apex) - h_cmd)
             self.landing_successes += int(abs(roll) <= self.tol and abs(pitch) <= self.tol)
-            self.fails["landings_nose_up"] += int(pitch < -self.tol)
-            self.fails["landings_nose_down"] += int(pitch > self.tol)
-            self.fails["landings_rolled"] += int(abs(roll) > self.tol)
+            for name, failed in landing_fails(roll, pitch, self.tol).items():
+                self.fails[name] += int(failed)
 
 
 @dataclass

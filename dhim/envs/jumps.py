@@ -57,6 +57,12 @@ LANDING_FAILS = {"landings_nose_up": "Landed nose up (%)", "landings_nose_down":
                  "landings_rolled": "Landed rolled (%)"}
 
 
+def landing_fails(roll, pitch, tol: float) -> dict:
+    """LANDING_FAILS' rule at a touchdown: counter name -> whether this roll and pitch fail that way (floats, numpy
+    or torch alike: the env and the C-MuJoCo runtime count with it)."""
+    return {"landings_nose_up": pitch < -tol, "landings_nose_down": pitch > tol, "landings_rolled": abs(roll) > tol}
+
+
 def landing_fail_summary(jumps: float, counts: dict) -> dict[str, float]:
     """LANDING_FAILS' columns from the totals of some episodes (``counts``: counter name -> total); NaN
     when there was no jump."""

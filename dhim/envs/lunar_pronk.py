@@ -303,9 +303,8 @@ class LunarPronkEnv(VecEnv):
         tol = self.cfg.landing.roll_pitch_tol_rad
         landing_ok = touchdown & (self.roll.abs() <= tol) & (self.pitch.abs() <= tol)
         self.landing_successes = self.landing_successes + landing_ok.float()
-        self.landings_nose_up = self.landings_nose_up + (touchdown & (self.pitch < -tol)).float()
-        self.landings_nose_down = self.landings_nose_down + (touchdown & (self.pitch > tol)).float()
-        self.landings_rolled = self.landings_rolled + (touchdown & (self.roll.abs() > tol)).float()
+        for name, failed in jumps.landing_fails(self.roll, self.pitch, tol).items():
+            setattr(self, name, getattr(self, name) + (touchdown & failed).float())
         self.touchdown_roll = torch.where(touchdown, self.roll, self.touchdown_roll)
         self.touchdown_pitch = torch.where(touchdown, self.pitch, self.touchdown_pitch)
         self.last_jump_ended = touchdown  # play.py marks jump cycles with it
